@@ -391,6 +391,6 @@ from . import data  # noqa: E402
 
 __all__ += ["data"]
 # book rendering
-from ._report import html_table  # noqa: E402
+from .report import html_table  # noqa: E402
 
 __all__ += ["html_table"]

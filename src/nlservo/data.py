@@ -49,6 +49,7 @@ __all__ = [
     "Table",
     "data_dir",
     "list_tables",
+    "load_claims",
     "load_equation_errata",
     "load_errata",
     "load_quoted",
@@ -568,6 +569,21 @@ def load_equation_errata() -> Table:
     'r/hK = -sinh((pi - 2 beta)/lambda)/sinh(pi/lambda)'
     """
     return load_resource("errata-equations")
+
+
+def load_claims() -> Table:
+    """Load ``claims.csv``: the theses' claims that the book checks, one row each.
+
+    Columns ``key, thesis, location, quote, chapter``. The verdicts are not data: each chapter
+    derives its verdict at build time (:func:`nlservo.report.record_claim`).
+
+    Examples
+    --------
+    >>> r = load_claims().where(key="h64.IIA.dropout").rows()[0]
+    >>> r["chapter"]
+    'hopkins2a_phase_plane'
+    """
+    return load_resource("claims")
 
 
 class Quoted(NamedTuple):
