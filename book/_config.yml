@@ -14,6 +14,9 @@ execute:
   stderr_output: error
   exclude_patterns: []
 
+bibtex_bibfiles:
+  - references.bib
+
 parse:
   myst_enable_extensions: [amsmath, dollarmath, colon_fence, deflist, substitution]
 

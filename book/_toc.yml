@@ -22,3 +22,5 @@ parts:
   - caption: Back matter
     chapters:
       - file: errata
+      - file: glossary
+      - file: references
