@@ -47,6 +47,9 @@ sphinx:
     nb_execution_show_tb: true
     nb_execution_timeout: 600
     nb_merge_streams: true
+    # Markdown that a code cell emits is parsed as MyST (math, roles), not plain CommonMark.
+    nb_render_markdown_format: myst
+    numfig: true
     html_show_copyright: false
     intersphinx_mapping: {}
     mathjax3_config: {}
