@@ -42,3 +42,11 @@ def test_empty_and_missing_column():
     )
     with pytest.raises(ValueError, match=r"rows\[1\] lacks the columns \['b'\]"):
         html_table([{"a": 1, "b": 2}, {"a": 3}])
+
+
+def test_link_cells():
+    from nlservo.report import Link
+
+    out = html_table([{"where": Link("III <C>", "hopkins3#claim-4"), "doc": Link("x", "errata")}])
+    assert '<td><a href="hopkins3.html#claim-4">III &lt;C&gt;</a></td>' in out
+    assert '<a href="errata.html">x</a>' in out

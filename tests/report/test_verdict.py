@@ -76,3 +76,8 @@ def test_verdict_follows_the_deviation(values, tol, shift):
     assert c.deviation == pytest.approx(abs(shift), abs=1e-9)
     assert (c.verdict is Verdict.CONFIRMED) == (c.deviation <= tol)
     assert c.verdict in (Verdict.CONFIRMED, Verdict.NOT_CONFIRMED)  # one shift: all or none
+
+
+def test_every_verdict_has_a_meaning():
+    assert all(v.meaning.endswith(".") for v in Verdict)
+    assert "contradicts" in Verdict.NOT_CONFIRMED.meaning

@@ -7,12 +7,13 @@ derived, so no chapter types one. ``record_claim`` fills the claims registry tha
 """
 
 from ._claims import ClaimResult, claims_dir, load_claim_results, record_claim
-from ._table import html_table
+from ._table import Link, html_table
 from ._verdict import Comparison, Verdict, combine, compare, judge_checks
 
 __all__ = [
     "ClaimResult",
     "Comparison",
+    "Link",
     "Verdict",
     "claims_dir",
     "combine",

@@ -6,8 +6,25 @@ import html
 import math
 import numbers
 from collections.abc import Mapping, Sequence
+from typing import NamedTuple
 
-__all__ = ["html_table"]
+__all__ = ["Link", "html_table"]
+
+
+class Link(NamedTuple):
+    """A table cell that links to a page of the book: ``Link("III.C", "hopkins3#claim-4")``.
+
+    ``target`` is a document name with an optional ``#anchor``; it is rendered as a relative
+    link to ``<docname>.html#anchor``.
+    """
+
+    text: str
+    target: str
+
+    def html(self) -> str:
+        doc, _, anchor = self.target.partition("#")
+        href = f"{doc}.html" + (f"#{anchor}" if anchor else "")
+        return f'<a href="{html.escape(href)}">{html.escape(self.text)}</a>'
 
 
 def _is_numeric(value: object) -> bool:
@@ -29,9 +46,12 @@ def _is_numeric(value: object) -> bool:
 
 
 def _cell(value: object) -> str:
+    """The escaped HTML of one cell."""
+    if isinstance(value, Link):
+        return value.html()
     if isinstance(value, float) and math.isnan(value):
         return ""
-    return str(value)
+    return html.escape(str(value))
 
 
 def html_table(
@@ -54,7 +74,7 @@ def html_table(
     ----------
     rows : sequence of mapping
         The table rows; each maps a column name to its value (shown with ``str``; a float NaN is
-        shown as an empty cell).
+        shown as an empty cell; a :class:`Link` as a link).
     columns : sequence of str, optional
         The columns to show, in order (default: the keys of the first row).
     caption : str
@@ -106,7 +126,7 @@ def html_table(
 
     head = "".join(f"<th{cls(c, None)}>{esc(headers.get(c, str(c)))}</th>" for c in cols)
     body = "".join(
-        "<tr>" + "".join(f"<td{cls(c, r[c])}>{esc(_cell(r[c]))}</td>" for c in cols) + "</tr>"
+        "<tr>" + "".join(f"<td{cls(c, r[c])}>{_cell(r[c])}</td>" for c in cols) + "</tr>"
         for r in rows
     )
     cap = f"<caption>{esc(caption)}</caption>" if caption else ""

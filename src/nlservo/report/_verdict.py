@@ -40,9 +40,24 @@ class Verdict(enum.StrEnum):
         return self.value
 
     @property
+    def meaning(self) -> str:
+        """What the verdict says, in one sentence (the book's definition of its scale)."""
+        return _MEANINGS[self]
+
+    @property
     def holds(self) -> bool:
         """Whether the claim's substance stands (confirmed, or confirmed with a correction)."""
         return self in (Verdict.CONFIRMED, Verdict.CORRECTED)
+
+
+_MEANINGS = {
+    Verdict.CONFIRMED: "The recomputation agrees with the claim as printed, within the stated "
+    "tolerance.",
+    Verdict.CORRECTED: "The recomputation agrees once an identified error in the thesis or its OCR "
+    "(a misprint, a slip, a wrong sign; see the errata) is corrected; the substance stands.",
+    Verdict.PARTLY: "Some parts of the claim hold and others do not.",
+    Verdict.NOT_CONFIRMED: "The recomputation contradicts the claim.",
+}
 
 
 def _as_array(x: object, name: str) -> np.ndarray:
