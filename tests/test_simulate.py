@@ -16,6 +16,7 @@ from nlservo import (
     Linear,
     Relay,
     Saturation,
+    SwitchLimitError,
     simulate,
 )
 
@@ -150,7 +151,7 @@ def test_grazing_contact_is_not_missed():
 def test_pure_relay_on_second_order_plant_hits_the_switch_limit():
     # e'' + 1.6 e' = -0.5 sign(e): the swings decay only like 1/n, so the switching rate grows
     # without bound as t -> infinity; the safety limit stops it with a clear message.
-    with pytest.raises(ChatteringError, match="max_switches"):
+    with pytest.raises(SwitchLimitError, match="max_switches"):
         simulate(hopkins(0.8), Relay(0.5), r=1.0, t_end=20, max_switches=200)
 
 
@@ -172,7 +173,7 @@ def test_pure_relay_on_second_order_plant_collapsing_is_reported():
 
 
 def test_max_switches_message_explains():
-    with pytest.raises(ChatteringError, match="max_switches = 5 .*raise max_switches"):
+    with pytest.raises(SwitchLimitError, match="max_switches = 5 .*raise max_switches"):
         simulate(control.tf([-2, 2], [1, 2, 1]), Relay(1.0, 0.2), r=0.0, t_end=100,
                  x0=[0.0, 0.1], max_switches=5)  # fmt: skip
 

@@ -31,9 +31,25 @@ from ._elements import (  # noqa: E402
 
 __all__ += ["Branch", "Element", "HysteresisLimiter", "Linear", "Relay", "Saturation", "Transition"]
 # simulate
-from ._simulate import ChatteringError, Event, Response, Segment, simulate  # noqa: E402
+from ._simulate import (  # noqa: E402
+    ChatteringError,
+    DivergenceError,
+    Event,
+    Response,
+    Segment,
+    SwitchLimitError,
+    simulate,
+)
 
-__all__ += ["ChatteringError", "Event", "Response", "Segment", "simulate"]
+__all__ += [
+    "ChatteringError",
+    "DivergenceError",
+    "Event",
+    "Response",
+    "Segment",
+    "SwitchLimitError",
+    "simulate",
+]
 # metrics
 from ._metrics import (  # noqa: E402
     SteadyOscillation,

@@ -59,7 +59,17 @@ class Transition:
 
 
 def _amplitude(A: float) -> float:
+    """The amplitude as a float: NaN passes through (see :meth:`Element.describing_function`)."""
+    if not isinstance(A, bool | np.bool_):
+        try:
+            if math.isnan(float(A)):  # type: ignore[arg-type]
+                return math.nan
+        except (TypeError, ValueError):
+            pass
     return nonnegative("amplitude A", A)
+
+
+_NAN_DF = complex(math.nan, math.nan)
 
 
 def _ffill(events: np.ndarray, initial: float) -> np.ndarray:
@@ -142,6 +152,14 @@ class Element(control.DescribingFunctionNonlinearity):
         return False
 
     def describing_function(self, A: float) -> complex:  # pragma: no cover - abstract
+        """``N(A)`` for the input ``A sin(wt)``, ``A >= 0``.
+
+        A NaN amplitude gives ``nan + nan j`` instead of an error, as python-control's own
+        elements do: :func:`control.describing_function_response` refines its intersections
+        with an optimiser that probes NaN amplitudes once an amplitude grid reaches below the
+        first switching level (where ``N = 0`` and ``-1/N`` is not finite). Negative or infinite
+        amplitudes, and booleans, raise ``ValueError``.
+        """
         raise NotImplementedError
 
     def critical_locus(self, A: float | np.ndarray) -> complex | np.ndarray:
@@ -151,6 +169,8 @@ class Element(control.DescribingFunctionNonlinearity):
         so there is no finite critical point).
         """
         A_arr = np.atleast_1d(np.asarray(A, dtype=float))
+        if np.any(np.isnan(A_arr)):
+            raise ValueError("amplitude A must be a finite real number, got nan")
         N = np.array([self.describing_function(a) for a in A_arr], dtype=complex)
         if np.any(N == 0):
             bad = A_arr[N == 0]
@@ -234,7 +254,8 @@ class Linear(Element):
         return "linear"
 
     def describing_function(self, A: float) -> complex:
-        _amplitude(A)
+        if math.isnan(_amplitude(A)):
+            return _NAN_DF
         return complex(self.gain)
 
     def _isstatic(self) -> bool:
@@ -314,6 +335,8 @@ class Saturation(Element):
 
     def describing_function(self, A: float) -> complex:
         A = _amplitude(A)
+        if math.isnan(A):  # python-control's optimiser probes NaN amplitudes: NaN in, NaN out
+            return _NAN_DF
         if A <= self.corner:
             return complex(self.slope)
         return complex(self.slope * _saturation_df(self.corner / A))
@@ -403,6 +426,8 @@ class HysteresisLimiter(Element):
 
     def describing_function(self, A: float) -> complex:
         A = _amplitude(A)
+        if math.isnan(A):  # python-control's optimiser probes NaN amplitudes: NaN in, NaN out
+            return _NAN_DF
         L, d = self.level, self.dropout
         if A <= L:
             return complex(1.0)
@@ -529,6 +554,8 @@ class Relay(Element):
 
     def describing_function(self, A: float) -> complex:
         A = _amplitude(A)
+        if math.isnan(A):  # python-control's optimiser probes NaN amplitudes: NaN in, NaN out
+            return _NAN_DF
         if A < self.on or A == 0.0:
             return 0j
         on, off = self.on / A, self.off / A

@@ -48,6 +48,7 @@ from ._locus import (
 )
 from ._lti import StateSpaceData, as_state_space, expm_batch
 from ._periodic import periodic_ac_response
+from ._validate import finite, positive
 
 __all__ = [
     "Oscillation",
@@ -208,9 +209,7 @@ class Oscillation:
         if self.exact:
             from ._simulate import simulate
 
-            r = float(r)
-            if not math.isfinite(r):
-                raise ValueError(f"r must be finite, got {r!r}")
+            r = finite("r", r)
             resp = simulate(plant, element, r=r, t_end=self.period * (1 + 1e-9),
                             x0=self.states[0], branch0=self.branches[0])  # fmt: skip
             x_end = np.asarray(resp.x_at(self.period), float)
@@ -1214,12 +1213,8 @@ def _check(plant, element, r, method, T):
         raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
     if not isinstance(element, Element):
         raise ValueError(f"element must be an nlservo Element, got {type(element).__name__}")
-    r = float(r)
-    if not math.isfinite(r):
-        raise ValueError(f"r must be finite, got {r!r}")
-    T = float(T)
-    if not math.isfinite(T) or T <= 0:
-        raise ValueError(f"T must be a finite number > 0, got {T!r}")
+    r = finite("r", r)
+    T = positive("T", T)
     return as_state_space(plant), r, T
 
 

@@ -535,9 +535,40 @@ def held_fraction(
 # ------------------------------------------------------------------------------------------
 # K_eq
 # ------------------------------------------------------------------------------------------
+def _truncated_second_moment(x: float) -> float:
+    """``Phi(x) - 1/2 - x phi(x) = int_0^x u^2 phi(u) du`` without cancellation.
+
+    The thesis' form (Eq. 28's ``Y - x V``) subtracts two terms that agree to ``O(x^3)`` for a
+    small ``x``: at ``x = 1e-6`` it has no correct digit. The integral is
+    ``P(3/2, x^2/2) / 2`` (``P`` the regularised lower incomplete gamma function), which
+    ``scipy.special.gammainc`` evaluates to full relative precision for every ``x >= 0``.
+    """
+    return 0.5 * float(scipy.special.gammainc(1.5, 0.5 * x * x))
+
+
 def _saturation_ratio_sq(x2: float) -> float:
-    """(sigma_z/sigma)^2 of a unit-slope limiter at x2 = level/sigma (Eqs. 27-28)."""
-    return 2.0 * (-x2 * _phi(x2) + _Phi(x2) - 0.5 + x2 * x2 * _Q(x2))
+    """(sigma_z/sigma)^2 of a unit-slope limiter at x2 = level/sigma (Eqs. 27-28).
+
+    ``2 (-x2 V + Y + x2^2 Z)`` evaluated as the sum of two positive terms (see
+    :func:`_truncated_second_moment`): relative error at rounding level for every ``x2 > 0``.
+    """
+    return 2.0 * _truncated_second_moment(x2) + 2.0 * x2 * x2 * _Q(x2)
+
+
+def _compensated_ratio_sq(x1: float, x2: float) -> float:
+    """(sigma_z/sigma)^2 of Hopkins' compensated limiter (Eq. 24) without cancellation.
+
+    ``2 [T (W - x1 U) + R (Y - x2 V) + T x2^2 X + R x2^2 Z]`` with the brackets of Eq. 24
+    evaluated by :func:`_truncated_second_moment` and ``m = Z / (1/2 + W)`` (Eq. 12).
+    """
+    Z = _Q(x2)
+    m = Z / (1.0 - _Q(x1))
+    R, T = 1.0 / (1.0 + m), m / (1.0 + m)
+    return 2.0 * (
+        T * _truncated_second_moment(x1)
+        + R * _truncated_second_moment(x2)
+        + x2 * x2 * (T * _Q(x1) + R * Z)
+    )
 
 
 def _band_held_excess(x1: float, x2: float, b1: float, b2: float) -> float:
@@ -562,7 +593,7 @@ def _keq_scalar(element: Element, s: float, split: str, sampling_step: float = 0
     x1, x2 = el.dropout / s, el.level / s
     b1, b2 = _held_barriers(x1, x2, split, sampling_step, "keq")
     if split == "hopkins":
-        return KeqTerms.exact(x1, x2).keq_compensated
+        return math.sqrt(_compensated_ratio_sq(x1, x2))
     return math.sqrt(_saturation_ratio_sq(x2) + _band_held_excess(x1, x2, b1, b2))
 
 

@@ -29,10 +29,12 @@ from ._validate import finite
 
 __all__ = [
     "ChatteringError",
+    "DivergenceError",
     "Event",
     "Segment",
     "Response",
     "simulate",
+    "SwitchLimitError",
 ]
 
 _CHUNK = 32  # grid points evaluated per batch while searching for a switching instant
@@ -41,6 +43,30 @@ _XTOL = 1e-15
 
 class ChatteringError(RuntimeError):
     """The loop enters a sliding mode or a Zeno accumulation of switchings."""
+
+
+class SwitchLimitError(RuntimeError):
+    """A run reached its ``max_switches`` safety limit before ``t_end``.
+
+    Not a :class:`ChatteringError` (deliberately not a subclass): a long run of a steady limit
+    cycle is legitimate, and code that reads ``ChatteringError`` as "the ideal loop slides or
+    accumulates switchings" must not take this for it. Raise ``max_switches`` or shorten
+    ``t_end``.
+    """
+
+
+class DivergenceError(RuntimeError):
+    """The loop's response grows without bound (an unstable mode on the branch it ends on).
+
+    ``branch`` and ``eigenvalue`` name the branch and its unstable closed-loop mode; ``time`` is
+    where the growth was detected.
+    """
+
+    def __init__(self, message: str, *, branch: str, eigenvalue: complex, time: float) -> None:
+        super().__init__(message)
+        self.branch = branch
+        self.eigenvalue = eigenvalue
+        self.time = time
 
 
 @dataclass(frozen=True)
@@ -657,8 +683,12 @@ def simulate(
         x_start = np.asarray(x0, dtype=float).reshape(-1)
         if x_start.shape != (n,) or not np.all(np.isfinite(x_start)):
             raise ValueError(f"x0 must be a finite vector of length {n} (the plant order)")
-    if int(max_switches) < 1:
-        raise ValueError(f"max_switches must be >= 1, got {max_switches!r}")
+    if (
+        isinstance(max_switches, bool)
+        or not isinstance(max_switches, int | np.integer)
+        or max_switches < 1
+    ):
+        raise ValueError(f"max_switches must be an integer >= 1, got {max_switches!r}")
     grid = None
     if t is not None:
         grid = np.asarray(t, dtype=float).reshape(-1)
@@ -745,7 +775,7 @@ def simulate(
             )
         )
         if len(events) > int(max_switches):
-            raise ChatteringError(
+            raise SwitchLimitError(
                 f"more than max_switches = {max_switches} switchings before t_end = {t_end} "
                 f"(at t = {t_sw:.6g}, the last interval {tau:.3g}): the loop switches too often "
                 "to simulate switching by switching; raise max_switches or shorten t_end"

@@ -5,11 +5,18 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 __all__ = ["finite", "positive", "nonnegative"]
 
 
 def finite(name: str, value: object) -> float:
-    """``value`` as a float, or ``ValueError`` if it is not a finite real number."""
+    """``value`` as a float, or ``ValueError`` if it is not a finite real number.
+
+    Booleans are refused: ``Saturation(True)`` is a mistake, not a level of 1.0.
+    """
+    if isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name} must be a finite real number, got the boolean {value!r}")
     try:
         out = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
