@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from nlservo import data
-from nlservo._random_tables import _half_ulp  # half a unit of the last printed digit
+from nlservo.data import half_unit  # half a unit of the last printed digit
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "data" / "datapackage.json"
@@ -197,12 +197,12 @@ def test_tables_13_20_columns_match_the_parameters_s1_s2(n):
         for row, (sig, cell) in enumerate(zip(t.column("sigma"), t.printed(col), strict=True), 1):
             if not cell or (t.name, row, col) in listed:
                 continue
-            assert abs(sig * float(cell) - S) <= sig * _half_ulp(cell) + 1e-12, (n, row, col)
+            assert abs(sig * float(cell) - S) <= sig * half_unit(cell) + 1e-12, (n, row, col)
             checked += 1
     for col, S in (("s2_squared_T", p.get("S2")), ("s2_squared_R", p.get("S2"))):
         if col in t.columns:
             for cell in t.printed(col):
-                assert not cell or abs(float(cell) - S**2) <= _half_ulp(cell), (n, col, cell)
+                assert not cell or abs(float(cell) - S**2) <= half_unit(cell), (n, col, cell)
                 checked += bool(cell)
     assert checked > 0 or n in (17, 19, 20), n  # 17, 19, 20 carry no S column
 
@@ -298,7 +298,10 @@ def test_cross_table_copies_agree_or_are_listed(a, b, cols):
         ra, rb = ta.where(sigma=s), tb.where(sigma=s)
         for ca, cb in cols:
             va, vb = ra.column(ca)[0], rb.column(cb)[0]
-            if not math.isclose(va, vb, abs_tol=1e-9):
+            # a copy printed with fewer digits agrees if it is the other one rounded
+            pa, pb = ra.printed(ca)[0], rb.printed(cb)[0]
+            half = max(0.5 * 10.0 ** -len(p.partition(".")[2]) for p in (pa, pb))
+            if abs(va - vb) > half + 1e-12:
                 assert (ta.name, ra.row_numbers[0], ca) in listed or (
                     tb.name,
                     rb.row_numbers[0],
@@ -354,7 +357,7 @@ def test_equation_errata_name_chapters_and_existing_tests():
         assert r["found_in"] in chapters and r["found_in"] in toc, r
         assert r["likely"] != r["printed"] and r["evidence"].strip(), r
         path, _, name = r["checked_by"].partition("::")
-        assert re.fullmatch(r"tests/test_\w+\.py", path) and name, r
+        assert re.fullmatch(r"tests/(\w+/)?test_\w+\.py", path) and name, r
         assert re.search(rf"^def {re.escape(name)}\(", (ROOT / path).read_text(), re.M), r
 
 

@@ -13,6 +13,7 @@ import scipy.optimize
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from lp_reference import lp_controls
+from plants import hopkins
 
 import nlservo
 from nlservo import (
@@ -25,11 +26,6 @@ from nlservo import (
     traversal_time,
 )
 from nlservo._lti import as_state_space
-
-
-def hopkins(zeta: float) -> control.TransferFunction:
-    return control.tf([1], [1, 2 * zeta, 0])
-
 
 G3 = control.tf([0.56], np.polymul([1, 0], np.polymul([1, 1.2], [1, 2.1])))
 

@@ -12,6 +12,7 @@ import scipy.integrate
 import scipy.optimize
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from plants import hopkins
 
 from nlservo import (
     HysteresisLimiter,
@@ -38,10 +39,6 @@ from nlservo._quasi_optimal import (
 )
 
 G3 = control.tf([0.56], np.polymul([1, 0], np.polymul([1, 1.2], [1, 2.1])))
-
-
-def hopkins(zeta: float) -> control.TransferFunction:
-    return control.tf([1], [1, 2 * zeta, 0])
 
 
 # --------------------------------------------------------------------------------------------

@@ -122,15 +122,30 @@ __all__ += [
 from ._phaseplane import PhasePlane, phase_plane, reciprocal_velocity, traversal_time  # noqa: E402
 
 __all__ += ["PhasePlane", "phase_plane", "reciprocal_velocity", "traversal_time"]
-# design
-from ._design import (  # noqa: E402
+# Pell's construction (general second-order phase plane)
+from ._pell import (  # noqa: E402
+    PellTrajectory,
+    mean_velocity_times,
+    pell_center,
+    pell_step,
+    pell_trajectory,
+)
+
+__all__ += ["PellTrajectory", "mean_velocity_times", "pell_center", "pell_step", "pell_trajectory"]
+# Thesis and hardware subpackages. Their names are also re-exported flat below, for the
+# chapters that still import them from nlservo; they will be dropped from the flat namespace.
+# (hopkins is imported before _random_input, which still imports two of its constructions.)
+from . import hardware, hopkins, ito  # noqa: E402
+from .hopkins import (  # noqa: E402
     CellComparison,
     DesignMap,
     Fig3Construction,
     MetricCell,
     MetricsComparison,
+    PellConvergence,
     PhasePoint,
     ScalingConstruction,
+    ServoAcceleration,
     ServoDesign,
     TableComparison,
     TimeLag,
@@ -148,26 +163,19 @@ from ._design import (  # noqa: E402
     hopkins_plant,
     hopkins_responses,
     linear_overshoot,
+    pell_convergence,
+    pell_response,
     pell_rule_rms,
     percent_consistency,
     phase_plane_construction,
     printed_crossing_time,
     reading_tolerance,
     scaling_construction,
-)
-from ._pell import (  # noqa: E402
-    PellConvergence,
-    PellTrajectory,
-    ServoAcceleration,
-    mean_velocity_times,
-    pell_center,
-    pell_convergence,
-    pell_response,
-    pell_step,
-    pell_trajectory,
     servo_acceleration,
 )
 
+__all__ += ["hardware", "hopkins", "ito"]
+# flat thesis names, kept while the chapters import them from nlservo
 __all__ += [
     "CellComparison",
     "DesignMap",
@@ -200,14 +208,9 @@ __all__ += [
     "pell_rule_rms",
     "reading_tolerance",
     "PellConvergence",
-    "PellTrajectory",
     "ServoAcceleration",
-    "mean_velocity_times",
-    "pell_center",
     "pell_convergence",
     "pell_response",
-    "pell_step",
-    "pell_trajectory",
     "servo_acceleration",
 ]
 # random_input
@@ -239,7 +242,7 @@ from ._random_input import (  # noqa: E402
     zeta_least_error,
 )
 from ._random_process import GaussianSpectrum  # noqa: E402
-from ._random_tables import CellCheck, KeqTableCheck, check_keq_tables  # noqa: E402
+from .hopkins import CellCheck, KeqTableCheck, check_keq_tables  # noqa: E402
 
 __all__ += [
     "EQ30",
@@ -327,10 +330,7 @@ __all__ += [
     "oscillations",
 ]
 # hardware
-from ._hardware import (  # noqa: E402
-    HOPKINS_IMPERFECTIONS,
-    ITO_IMPERFECTIONS,
-    ITO_LOOP_NOISE_GAINS,
+from .hardware import (  # noqa: E402
     CircuitOscillation,
     CircuitResponse,
     ComparatorElement,
@@ -341,7 +341,6 @@ from ._hardware import (  # noqa: E402
     DiodeLimiter,
     FeedbackLimiter,
     Integrator,
-    ItoCase,
     LatchedCurve,
     NarrowBandpass,
     NoiseGenerator,
@@ -353,16 +352,21 @@ from ._hardware import (  # noqa: E402
     Summer,
     VariableGainAmplifier,
     computer_plant,
-    hopkins_sensitivity,
     ideal_backlash,
-    ito_cases,
-    ito_sensitivity,
     line_spectrum,
     lumped_lag,
     max_shifts,
     rescale_time,
     scale_patch,
     simulate_circuit,
+)
+from .hopkins import HOPKINS_IMPERFECTIONS, hopkins_sensitivity  # noqa: E402
+from .ito import (  # noqa: E402
+    ITO_IMPERFECTIONS,
+    ITO_LOOP_NOISE_GAINS,
+    ItoCase,
+    ito_cases,
+    ito_sensitivity,
 )
 
 __all__ += [

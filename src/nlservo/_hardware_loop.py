@@ -20,8 +20,8 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.optimize import brentq
 
-from ._hardware_diode import _pos
-from ._hardware_relay import RegenerativeComparator
+from .hardware._diode import _pos
+from .hardware._relay import RegenerativeComparator
 
 __all__ = [
     "StaticCurve",
@@ -61,7 +61,7 @@ class StaticCurve:
 
     Examples
     --------
-    >>> from nlservo._hardware import DiodeLimiter
+    >>> from nlservo.hardware import DiodeLimiter
     >>> soft = StaticCurve(DiodeLimiter(25.0), x_range=1.5, scale_in=50.0, scale_out=50.0)
     >>> round(soft(0.2), 6), round(soft(1.0), 4)
     (0.2, 0.5)
@@ -428,7 +428,7 @@ def simulate_circuit(
     Examples
     --------
     >>> import control
-    >>> from nlservo._hardware import DiodeLimiter
+    >>> from nlservo.hardware import DiodeLimiter
     >>> soft = StaticCurve(DiodeLimiter(25.0), x_range=1.5, scale_in=50.0, scale_out=50.0)
     >>> resp = simulate_circuit(control.tf([1], [1, 1.6, 0]), soft, r=1.0, t_end=30.0)
     >>> m = resp.metrics()

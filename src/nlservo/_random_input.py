@@ -51,7 +51,8 @@ import scipy.optimize
 import scipy.special
 import scipy.stats
 
-from ._design import hopkins_plant, linear_overshoot, phase_plane_construction
+from .hopkins._fig3 import phase_plane_construction
+from .hopkins._servo import hopkins_plant, linear_overshoot
 from ._elements import Element, HysteresisLimiter, Linear, Saturation
 from ._lti import as_state_space
 from ._random_process import SPECTRA, GaussianSpectrum, as_generator

@@ -48,6 +48,7 @@ __all__ = [
     "Quoted",
     "Table",
     "data_dir",
+    "half_unit",
     "list_tables",
     "load_claims",
     "load_equation_errata",
@@ -75,6 +76,23 @@ THESES: dict[str, str] = {
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?inf")
 _INTEGER = re.compile(r"[+-]?\d+")
 _ENV = "NLSERVO_DATA"
+
+
+def half_unit(text: str) -> float:
+    """Half a unit in the last printed digit of the number ``text``: its rounding bound.
+
+    A value printed as ``0.375`` stands for anything in ``0.375 +- 0.0005``; an integer
+    (no decimal point) for ``+- 0.5``.
+
+    Examples
+    --------
+    >>> half_unit("0.375"), half_unit("-1.5"), half_unit("12")
+    (0.0005, 0.05, 0.5)
+    """
+    t = str(text).strip().lstrip("+-")
+    if "." not in t:
+        return 0.5
+    return 0.5 * 10.0 ** -(len(t.split(".")[1]))
 
 
 def data_dir() -> Path:

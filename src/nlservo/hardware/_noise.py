@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from ._hardware_diode import _pos
+from ._diode import _pos
 
 __all__ = ["NoiseGenerator", "NarrowBandpass", "line_spectrum"]
 
@@ -85,7 +85,7 @@ class NoiseGenerator:
         ``hum_rms`` (default 0.1 V, i.e. -20 dB below the noise) is an assumption: the thesis
         gives no hum level, only that it "could not be suppressed to a reasonably low level".
         """
-        from .data import quoted
+        from ..data import quoted
 
         if heater not in ("ac", "dc"):
             raise ValueError(f"heater must be one of ['ac', 'dc'], got {heater!r}")

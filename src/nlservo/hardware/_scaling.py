@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from ._hardware_diode import _pos
+from ._diode import _pos
 
 __all__ = ["ScaledPatch", "scale_patch"]
 

@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.special import wrightomega
 
-from ._hardware_amp import OpAmp
+from .._elements import Relay, Saturation
+from ._amp import OpAmp
 
 __all__ = ["Diode", "DiodeLimiter", "DeadZoneLimiter", "FeedbackLimiter"]
 
@@ -311,7 +312,6 @@ class DiodeLimiter:
 
     def ideal(self):
         """The ideal element, ``nlservo.Saturation(level, slope)``."""
-        from ._elements import Saturation
 
         return Saturation(self.level, self.slope)
 
@@ -483,7 +483,6 @@ class FeedbackLimiter:
 
     def ideal(self):
         """The ideal element: ``Saturation(level, slope)`` or ``Relay(level)``."""
-        from ._elements import Relay, Saturation
 
         if self.slope is None:
             return Relay(self.level)

@@ -108,7 +108,7 @@ class OpAmp:
         near 1 Mc/s. Output limit +-100 V and zero drift (chopper stabilised) are
         assumptions: the thesis gives neither.
         """
-        from .data import quoted
+        from ..data import quoted
 
         gain = quoted("i65.usa3_gain")
         f_gain = quoted("i65.usa3_gain_freq_hz")
@@ -131,7 +131,7 @@ class OpAmp:
         The dominant pole follows from the rise time of Table 1 (see the module notes):
         ``omega_t = 4.4 / t_r`` and ``f_p = omega_t / (2 pi A0)``.
         """
-        from .data import load_table
+        from ..data import load_table
 
         if amplifier not in ("K2-W", "K2-XA"):
             raise ValueError(f"amplifier must be one of ['K2-W', 'K2-XA'], got {amplifier!r}")

@@ -25,8 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ._hardware_amp import OpAmp
-from ._hardware_diode import DeadZoneLimiter, Diode, FeedbackLimiter, _pos
+from .._elements import Relay
+from ._amp import OpAmp
+from ._diode import DeadZoneLimiter, Diode, FeedbackLimiter, _pos
 
 __all__ = [
     "RegenerativeComparator",
@@ -197,7 +198,6 @@ class RegenerativeComparator:
 
     def ideal(self):
         """``nlservo.Relay(h, hysteresis=delta)``."""
-        from ._elements import Relay
 
         return Relay(self.h, hysteresis=self.delta)
 
@@ -427,7 +427,6 @@ class OnOffDeadZone:
 
     def ideal(self):
         """``nlservo.Relay(h, deadzone=delta)``."""
-        from ._elements import Relay
 
         return Relay(self.h, deadzone=self.delta)
 

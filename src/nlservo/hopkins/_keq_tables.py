@@ -16,15 +16,16 @@ everything downstream) shows what each slip changes in K_eq.
 
 from __future__ import annotations
 
-import html
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import scipy.special
 
-from ._elements import HysteresisLimiter
-from ._random_input import KeqTerms, rms_error
+from .._elements import HysteresisLimiter
+from .._random_input import KeqTerms, rms_error
+from ..data import half_unit
+from ..report import html_table
 
 __all__ = ["CellCheck", "KeqTableCheck", "check_keq_tables"]
 
@@ -168,13 +169,6 @@ def _propagated(func: Callable[..., float], x: list[float], h: list[float]) -> f
 
 # printed constants that are exact (S2^2 = 0.25 with S2 = 0.5), not rounded values
 _EXACT_COLUMNS = ("s2_squared_T", "s2_squared_R")
-
-
-def _half_ulp(text: str) -> float:
-    t = text.strip().lstrip("+-")
-    if "." not in t:
-        return 0.5
-    return 0.5 * 10.0 ** -(len(t.split(".")[1]))
 
 
 @dataclass(frozen=True)
@@ -376,40 +370,37 @@ class KeqTableCheck:
 
     def table_html(self, number: int, caption: str = "") -> str:
         """An HTML table of Table ``number``: printed, exact, from inputs, deviation, status."""
-        head = (
-            "<tr><th>row</th><th>column</th><th>printed</th><th>exact</th>"
-            "<th>from printed inputs</th><th>printed - exact</th><th>tolerance</th>"
-            "<th>status</th></tr>"
-        )
-        body = []
-        for c in self.table(number):
-            style = {
-                "slip": " style='background:#f8d0d0'",
-                "carried": " style='background:#fbeccb'",
+        rows = [
+            {
+                "row": c.label,
+                "column": c.column,
+                "printed": c.printed,
+                "exact": f"{c.exact:.5g}",
+                "from printed inputs": f"{c.from_inputs:.5g}",
+                "printed - exact": f"{c.deviation:+.2e}",
+                "tolerance": f"{c.tolerance:.1e}",
+                "status": c.status,
             }
-            body.append(
-                f"<tr{style.get(c.status, '')}><td>{html.escape(c.label)}</td>"
-                f"<td>{html.escape(c.column)}</td><td>{html.escape(c.printed)}</td>"
-                f"<td>{c.exact:.5g}</td><td>{c.from_inputs:.5g}</td>"
-                f"<td>{c.deviation:+.2e}</td><td>{c.tolerance:.1e}</td><td>{c.status}</td></tr>"
-            )
-        cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
-        return f"<table>{cap}<thead>{head}</thead><tbody>{''.join(body)}</tbody></table>"
+            for c in self.table(number)
+        ]
+        return html_table(rows, caption=caption)
 
     def _repr_html_(self) -> str:
         rows = []
         for n in sorted({c.table for c in self.cells}):
             k = self.counts(n)
             rows.append(
-                f"<tr><td>{n}</td><td>{len(self.table(n))}</td><td>{k['agrees']}</td>"
-                f"<td>{k['rounding']}</td><td>{k['carried']}</td><td>{k['slip']}</td>"
-                f"<td>{self.max_deviation(n):.2e}</td></tr>"
+                {
+                    "table": n,
+                    "cells": len(self.table(n)),
+                    "agree": k["agrees"],
+                    "rounding": k["rounding"],
+                    "carried": k["carried"],
+                    "slips": k["slip"],
+                    "max |printed - exact|": f"{self.max_deviation(n):.2e}",
+                }
             )
-        head = (
-            "<tr><th>table</th><th>cells</th><th>agree</th><th>rounding</th><th>carried</th>"
-            "<th>slips</th><th>max |printed - exact|</th></tr>"
-        )
-        return f"<table><thead>{head}</thead><tbody>{''.join(rows)}</tbody></table>"
+        return html_table(rows)
 
 
 def check_keq_tables(
@@ -452,7 +443,7 @@ def check_keq_tables(
     if not isinstance(element, HysteresisLimiter):
         raise ValueError(f"element must be a HysteresisLimiter, got {type(element).__name__}")
     if tables is None:
-        from . import data
+        from .. import data
 
         tables = {n: data.load_table("hopkins1964", n) for n in range(13, 22)}
     missing = [n for n in range(13, 22) if n not in tables]
@@ -470,7 +461,7 @@ def check_keq_tables(
             vals = tab.column(col)
             txt = tab.printed(col)
             # a value printed "0" carries the precision of the finest entry of its column
-            col_hu = min((_half_ulp(t) for t in txt if t.strip() not in ("", "0")), default=0.5)
+            col_hu = min((half_unit(t) for t in txt if t.strip() not in ("", "0")), default=0.5)
             for s, v, t, rn in zip(sig, vals, txt, tab.row_numbers, strict=True):
                 key = (n, float(s), col)
                 if col == "sigma":
@@ -481,7 +472,7 @@ def check_keq_tables(
                     continue
                 printed[key] = float(v)
                 texts[key] = (t, rn)
-                halfulp[key] = _half_ulp(t) if t.strip() != "0" else col_hu
+                halfulp[key] = half_unit(t) if t.strip() != "0" else col_hu
                 if col in _EXACT_COLUMNS:
                     halfulp[key] = 0.0
 
@@ -591,7 +582,7 @@ def check_keq_tables(
         strict=True,
     ):
         ex = rms_error(float(k), float(z))
-        hu = _half_ulp(text)
+        hu = half_unit(text)
         d = abs(v - ex)
         st = (
             "agrees" if d <= hu * (1 + 1e-9) else "rounding" if d <= 2 * hu * (1 + 1e-9) else "slip"
