@@ -49,13 +49,17 @@ class Transition:
 
     ``direction`` is +1 for a crossing with ``e`` rising, -1 for ``e`` falling. ``kind`` names
     the event (``"saturate"``, ``"desaturate"``, ``"dropout"``, ``"switch"``, ``"on"``,
-    ``"off"``).
+    ``"off"``, ``"reversal"``, ...). With ``on_rate`` the transition fires when the input's
+    *rate* ``de/dt`` crosses ``threshold`` in ``direction`` (a reversal of the input, for
+    backlash), not the input itself. The branch entered is ``Element.target_branch(tr, e)``
+    (``target`` unless the element computes it from the state, as a held output).
     """
 
     threshold: float
     direction: int
     target: str
     kind: str
+    on_rate: bool = False
 
 
 def _amplitude(A: float) -> float:
@@ -107,6 +111,11 @@ class Element(control.DescribingFunctionNonlinearity):
         b = self.branches[branch]
         return b.gain * np.asarray(e, dtype=float) + b.offset
 
+    def target_branch(self, tr: Transition, e: float) -> str:
+        """The branch entered by the transition ``tr`` at input ``e`` (``tr.target`` here;
+        an element with a state-dependent branch, such as a held output, overrides it)."""
+        return tr.target
+
     def check_branch(self, branch: str, e: float, tol: float = 0.0) -> None:
         """Raise ``ValueError`` if ``branch`` is not a consistent state for the input ``e``.
 
@@ -116,6 +125,8 @@ class Element(control.DescribingFunctionNonlinearity):
         if branch not in self.branches:
             raise ValueError(f"branch must be one of {sorted(self.branches)}, got {branch!r}")
         for tr in self.transitions(branch):
+            if tr.on_rate:  # fires on the input's rate: no input level is inconsistent
+                continue
             past = (e - tr.threshold) * tr.direction
             if past > tol:
                 raise ValueError(
