@@ -42,6 +42,9 @@ latex:
 sphinx:
   extra_extensions:
     - sphinx-mathjax-offline
+    - sphinx.ext.autodoc
+    - sphinx.ext.autosummary
+    - numpydoc
   config:
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
@@ -50,6 +53,21 @@ sphinx:
     # Markdown that a code cell emits is parsed as MyST (math, roles), not plain CommonMark.
     nb_render_markdown_format: myst
     numfig: true
+    # API reference (book/api/, written by book/api/generate.py): autodoc + numpydoc, offline.
+    autosummary_generate: false
+    autodoc_typehints: none
+    autodoc_member_order: bysource
+    numpydoc_show_class_members: false
+    numpydoc_class_members_toctree: false
+    numpydoc_attributes_as_param_list: false
+    numpydoc_xref_param_type: false
+    # Types of other libraries (numpy, scipy, python-control): no inventories offline.
+    nitpick_ignore_regex:
+      - ["py:.*", "(numpy|np|scipy|control|matplotlib)\\..*"]
+      # a choice of literal values ({"a", "b"}) and "mapping of str to float" are not classes
+      - ["py:class", "[\"{'].*|.*[\"}']"]
+      - ["py:class", ".* to .*"]
+      - ["py:class", "(array_like|ndarray|MaskedArray|callable|optional|sequence|mapping|iterable|scalar|array|Generator|TransferFunction|StateSpace|LTI)"]
     html_show_copyright: false
     intersphinx_mapping: {}
     mathjax3_config: {}

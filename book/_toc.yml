@@ -19,6 +19,16 @@ parts:
       - file: ito1_hardware
       - file: ito2_locus
       - file: ito2_locus_cases
+  - caption: API reference
+    chapters:
+      - file: api/index
+        sections:
+          - file: api/engine
+          - file: api/hopkins
+          - file: api/ito
+          - file: api/hardware
+          - file: api/report
+          - file: api/data
   - caption: Back matter
     chapters:
       - file: errata

@@ -87,8 +87,8 @@ def _ffill(events: np.ndarray, initial: float) -> np.ndarray:
 class Element(control.DescribingFunctionNonlinearity):
     """Base class of the piecewise-linear elements.
 
-    Subclasses define :attr:`branches`, :meth:`transitions`, :meth:`initial_branch`,
-    :meth:`describing_function` and :meth:`_state_sequence`.
+    Subclasses define ``branches``, :meth:`transitions`, :meth:`initial_branch`,
+    :meth:`describing_function` and ``_state_sequence``.
     """
 
     branches: dict[str, Branch]

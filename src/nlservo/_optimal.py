@@ -810,7 +810,7 @@ def time_optimal(
     plant : control.TransferFunction or control.StateSpace
         Strictly proper SISO continuous-time plant with real poles ``<= 0`` (integrators
         allowed, repeated poles allowed). Its state basis is python-control's
-        (:func:`nlservo._lti.as_state_space`).
+        (``nlservo._lti.as_state_space``).
     umax : float
         Control bound, ``|u| <= umax`` (> 0). Hopkins' relay controller has 0.5.
     r : float

@@ -142,7 +142,7 @@ class Oscillation:
 
     @property
     def all_cycles(self) -> tuple[Oscillation, ...]:
-        """Every periodic solution found: this one first, then :attr:`others`."""
+        """Every periodic solution found: this one first, then ``others``."""
         return ((self,) if self.exists else ()) + tuple(self.others)
 
     def waveform(
@@ -151,10 +151,10 @@ class Oscillation:
         """One period of the element input and output of this oscillation.
 
         For an exact result (relay locus, simulation) this is the true motion of the loop,
-        simulated over one period from :attr:`states` (so ``plant``, ``element`` and ``r``
+        simulated over one period from ``states`` (so ``plant``, ``element`` and ``r``
         must be the ones the oscillation was computed for; a mismatch is detected). For an
         approximation it is the waveform the method *assumes*: a sinusoid of amplitude
-        :attr:`amplitude` at the element input (describing function), or the sinusoid that
+        ``amplitude`` at the element input (describing function), or the sinusoid that
         reaches the saturation corner at the angle ``beta`` of the clipped-sinusoid output
         (Ito's saturation locus, Eq. 189), passed through the element.
 
@@ -175,7 +175,7 @@ class Oscillation:
         ------
         ValueError
             If there is no oscillation, ``npts`` is out of range, or (exact results) the
-            simulated period does not close on :attr:`states` (wrong plant, element or r).
+            simulated period does not close on ``states`` (wrong plant, element or r).
 
         References
         ----------

@@ -2359,7 +2359,7 @@ def settling_comparison(
     the overshoot limit of his Fig. 3 where it can be met, else the linear overshoot (his
     rule at ``zeta = 0.5``), else (the limit is never reached) holding saturation to
     ``e = 0``. The dropouts come from the closed-form phase-plane construction
-    (:func:`nlservo.phase_plane_construction`; the same as
+    (:func:`nlservo.hopkins.phase_plane_construction`; the same as
     :func:`nlservo.dropout_for_overshoot` finds by root finding), the responses from the
     exact engine, the settling times from :func:`nlservo.step_metrics` with both readings of
     Hopkins' definition. The band is taken as closed (a peak touching it counts as inside).

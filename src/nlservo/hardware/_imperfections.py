@@ -92,7 +92,7 @@ def max_shifts(rows: list[dict], key: str = "case") -> dict[str, dict[str, float
     Parameters
     ----------
     rows : list of dict
-        Output of :func:`hopkins_sensitivity` or :func:`ito_sensitivity`. Float fields are
+        Output of :func:`~nlservo.hopkins.hopkins_sensitivity` or :func:`~nlservo.ito.ito_sensitivity`. Float fields are
         compared directly, array fields (``e_table``) element by element; fields the ideal row
         lacks (``dropout_shift``, ``frequency_at_measured_delta``) are skipped.
     key : str

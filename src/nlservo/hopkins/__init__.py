@@ -1,5 +1,7 @@
-"""Hopkins (1964): the reproduction of *Compensation of a control system with saturation by
-means of a hysteresis element*.
+"""Hopkins (1964) reproduced: the normalised servo, his constructions and his tables.
+
+M. H. Hopkins Jr., *Compensation of a control system with saturation by means of a hysteresis
+element*, Ph.D. dissertation, Iowa State University, 1964.
 
 What belongs here: anything that takes Hopkins' normalised servo (his ``zeta`` with the
 amplifier saturating at 0.5), one of his tables or one of his constructions. Code that works

@@ -57,7 +57,7 @@ def graphical_bounds(
         One of Tables 1-9; ``table.meta["parameters"]`` gives ``zeta, e0, dropout,
         saturation``.
     responses : mapping
-        System name -> exact :class:`Response` (:func:`hopkins_responses`).
+        System name -> exact :class:`~nlservo.Response` (:func:`hopkins_responses`).
     step : float
         Time step of the construction (> 0); Hopkins' marks are 0.4 apart.
     rounding : float

@@ -36,7 +36,7 @@ def graphical_error(
     """How far a Pell construction with Hopkins' step lands from the exact response.
 
     For each centre rule the whole step response is drawn by Pell's method
-    (:func:`nlservo.pell_response`) and read at ``times``; the result is the largest
+    (:func:`pell_response`) and read at ``times``; the result is the largest
     ``|e_Pell - e_exact| / e0`` over the rules, per time. It measures the accuracy that a
     graphical construction with that step has, independently of any thesis number.
 
@@ -106,7 +106,7 @@ def graphical_b_to_overshoot(
     (point a), trajectory 3 (linear) from the same start to its first turning point; the ray
     from the origin through a meets the drawn trajectory 3 at b, and the result is the arc
     time from b to the end of trajectory 3. Compare with
-    :attr:`Fig3Construction.b_to_overshoot`, the exact value.
+    ``Fig3Construction.b_to_overshoot``, the exact value.
 
     Parameters
     ----------

@@ -104,7 +104,7 @@ class PellConvergence:
         The same for the rate.
     error_mean_velocity : ndarray
         Largest ``|e_Pell,k - e_exact(t'_k)|`` with the times ``t'_k`` from
-        :func:`mean_velocity_times` (``inf`` where that rule breaks down at a turning point).
+        :func:`~nlservo.mean_velocity_times` (``inf`` where that rule breaks down at a turning point).
     order : float
         Least-squares slope of ``log(error)`` against ``log(step)``.
     center : str
@@ -141,7 +141,7 @@ def pell_convergence(
     steps : array_like
         Arc angles to try (each > 0), at least two distinct values.
     center : {"midpoint", "start", "chord"}
-        See :func:`pell_step`.
+        See :func:`~nlservo.pell_step`.
 
     Returns
     -------
@@ -229,12 +229,12 @@ def pell_response(
     t_end : float
         Length of the construction (> 0).
     center : {"midpoint", "start", "chord"}
-        See :func:`pell_step`.
+        See :func:`~nlservo.pell_step`.
 
     Returns
     -------
     PellTrajectory
-        The points (switching points included) and their arcs; :meth:`PellTrajectory.at`
+        The points (switching points included) and their arcs; :meth:`~nlservo.PellTrajectory.at`
         reads it at any time.
 
     References

@@ -10,16 +10,16 @@ Each imperfection is applied alone, at a realistic size, to the loops the theses
 How each imperfection enters (the brief of the chapter):
 
 * finite gain of the summers/inverters: a static loop-gain factor ``prod A0 / (A0 + N)``;
-* integrator leak (finite d.c. gain): :func:`computer_plant` with ``bandwidth=False``;
+* integrator leak (finite d.c. gain): :func:`~nlservo.hardware.computer_plant` with ``bandwidth=False``;
 * amplifier bandwidth: the amplifiers' closed-loop poles lumped into one lag of time constant
   ``sum N_k / omega_t`` (problem time: divided by the time scale);
-* soft corners: Hopkins' biased-diode feedback limiter (:class:`FeedbackLimiter`, his
-  Fig. 5); Ito's diode limiter (:class:`DiodeLimiter`), the Schmitt trigger's dynamics
+* soft corners: Hopkins' biased-diode feedback limiter (:class:`~nlservo.hardware.FeedbackLimiter`, his
+  Fig. 5); Ito's diode limiter (:class:`~nlservo.hardware.DiodeLimiter`), the Schmitt trigger's dynamics
   (Fig. 11, the circuit Ito built on the panel) and the two zener on-off elements of
-  Fig. 15 (:class:`OnOffDeadZone`) in place of the ideal element, by
-  :func:`simulate_circuit` (the non-piecewise-linear route);
+  Fig. 15 (:class:`~nlservo.hardware.OnOffDeadZone`) in place of the ideal element, by
+  :func:`~nlservo.hardware.simulate_circuit` (the non-piecewise-linear route);
 * hysteresis drift: for Hopkins, the late dropout of a positive-feedback switching element
-  (:meth:`RegenerativeComparator.switching_delay` at his computer's error rate), and
+  (:meth:`~nlservo.hardware.RegenerativeComparator.switching_delay` at his computer's error rate), and
   separately the dropout moved by Ito's 10 % (a borrowed size, labelled so); for Ito's
   relays, the positive-feedback circuit of Fig. 10 itself in the loop (its width grows with
   the input slope);
@@ -78,15 +78,15 @@ def hopkins_sensitivity(
     The imperfections (:data:`HOPKINS_IMPERFECTIONS`):
 
     * ``"finite gain"``: the error summer's static gain ``A0 / (A0 + 2)``;
-    * ``"integrator leak"``: :func:`computer_plant` without bandwidth;
+    * ``"integrator leak"``: :func:`~nlservo.hardware.computer_plant` without bandwidth;
     * ``"soft corners"``: the biased-diode feedback limiter of Hopkins' Fig. 5
-      (:class:`FeedbackLimiter`, silicon diodes, ideal amplifier so that only the corner acts),
-      alone (uncompensated) or driven by the compensator (:class:`LatchedCurve`);
+      (:class:`~nlservo.hardware.FeedbackLimiter`, silicon diodes, ideal amplifier so that only the corner acts),
+      alone (uncompensated) or driven by the compensator (:class:`~nlservo.hardware.LatchedCurve`);
     * ``"hysteresis drift"``: the compensator's switching element modelled as Ito's
-      positive-feedback circuit (:class:`RegenerativeComparator`, Fig. 10, on the same
+      positive-feedback circuit (:class:`~nlservo.hardware.RegenerativeComparator`, Fig. 10, on the same
       amplifier; Hopkins' own Fig. 5 is lost), thresholds at the dropout and the saturation
       level. Its finite switching speed makes it drop out late, by
-      :meth:`RegenerativeComparator.switching_delay` at the error rate of the ideal response
+      :meth:`~nlservo.hardware.RegenerativeComparator.switching_delay` at the error rate of the ideal response
       at dropout: the dropout point moves by ``|e'| delay / time_scale`` (field
       ``dropout_shift``);
     * ``"dropout +10 % (borrowed)"``: the dropout point moved by Ito's measured 10 % drift of

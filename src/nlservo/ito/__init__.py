@@ -1,4 +1,6 @@
-"""Ito (1965): the reproduction of *Some aspects on non-linear control systems*.
+"""Ito (1965) reproduced: his four relay oscillations and their sensitivity.
+
+A. Ito, *Some aspects on non-linear control systems*, M.Eng. thesis, McMaster University, 1965.
 
 What belongs here: anything that takes one of Ito's cases (3.2-3.5), his plant or his
 printed tables. The locus method itself (Tsypkin's loci, ``oscillation``, the Appendix II

@@ -141,7 +141,7 @@ def ito_sensitivity(
     list of dict
         Rows ``{case, imperfection, frequency, amplitude, delta_effective}``. The soft corners
         are the diode limiter (3.5), the Schmitt trigger of Fig. 11 (3.2, 3.3) and the two
-        on-off elements of Fig. 15 (3.4, :class:`OnOffDeadZone`); the hysteresis drift is the
+        on-off elements of Fig. 15 (3.4, :class:`~nlservo.hardware.OnOffDeadZone`); the hysteresis drift is the
         Fig. 10 circuit (3.2, 3.3); the zener mismatch applies to 3.4 only.
 
     Raises
