@@ -134,3 +134,138 @@ def test_phase_plane_marks_and_eq10():
         phase_plane(resp, 0.0)
     with pytest.raises(ValueError, match="monotone run"):
         traversal_time(resp, 1.5, 0.05)
+
+
+# ------------------------------------------------ closed-form segments and the response protocol
+def _taylor_only(monkeypatch):
+    """Force the generic path: Taylor flow and grid search on every segment."""
+    import nlservo._simulate as sim
+
+    monkeypatch.setattr(sim, "closed_form", lambda *args: None)
+
+
+@pytest.mark.parametrize(
+    "M, b",
+    [
+        ([[0.0, 1.0], [-1.0, -1.0]], [0.0, 1.0]),  # complex poles, zeta 0.5
+        ([[0.0, 1.0], [-1.0, -2.0]], [0.0, 1.0]),  # double pole (critical damping)
+        ([[0.0, 1.0], [-1.0, -2.0000001]], [0.0, 1.0]),  # nearly double, real
+        ([[0.0, 1.0], [-1.0, -1.9999999]], [0.0, 1.0]),  # nearly double, complex
+        ([[0.0, 1.0], [0.0, -1.6]], [0.0, -0.5]),  # an integrator (the saturated servo)
+        ([[0.0, 1.0], [-1e-9, -1.6]], [0.0, -0.5]),  # a pole next to zero
+        ([[0.0, 1.0], [-0.75, -4.0]], [0.3, 1.0]),  # well separated real poles
+        ([[0.2, 1.0], [-1.0, 0.1]], [0.0, 1.0]),  # unstable complex pair
+    ],
+)
+def test_closed_form_reproduces_the_taylor_flow(M, b):
+    from nlservo._lti import AffineFlow
+    from nlservo._segment_form import TaylorForm, closed_form
+
+    flow = AffineFlow(M, b)
+    c, x0, span = np.array([1.0, 0.0]), np.array([0.3, -0.2]), 12.0
+    form = closed_form(flow, 1.0, c, x0, span)
+    assert form is not None and not isinstance(form, TaylorForm)
+    for tau in np.linspace(0.0, span, 37):
+        y, yd = flow.output_at(x0, c, tau)
+        e, ed = form.e_rate(tau)
+        scale = max(1.0, abs(y))
+        assert e == pytest.approx(1.0 - y, abs=1e-13 * scale)
+        assert ed == pytest.approx(-yd, abs=1e-13 * max(1.0, abs(yd)))
+    # turning points: e' vanishes there and changes sign on either side
+    for t in form.turning_points():
+        ed, edd = form.rate_accel(t)
+        assert abs(ed) <= 1e-13 * max(1.0, abs(edd))
+        assert form.rate_accel(t - 1e-6)[0] * form.rate_accel(t + 1e-6)[0] < 0
+
+
+def test_closed_form_turning_points_are_the_damped_half_periods():
+    # Linear servo zeta = 0.5 from a unit step: e' = -(1/wd) exp(-zeta t) sin(wd t).
+    zeta = 0.5
+    wd = math.sqrt(1 - zeta**2)
+    resp = simulate(hopkins(zeta), Linear(), r=1.0, t_end=20.0)
+    turns = resp.extrema()
+    k = np.arange(1, turns.size + 1)
+    np.testing.assert_allclose(turns, k * math.pi / wd, rtol=1e-14)
+    assert turns.size == int(20.0 / (math.pi / wd))
+
+
+def test_critically_damped_metrics_match_the_closed_form():
+    # zeta = 1: e(t) = (1 + t) exp(-t) (a double pole): delay and rise from it by brentq.
+    m = simulate(hopkins(1.0), Linear(), r=1.0, t_end=30.0).metrics(band=0.05)
+
+    def e(t):
+        return (1 + t) * math.exp(-t)
+
+    t50 = brentq(lambda t: e(t) - 0.5, 0, 10, xtol=1e-15)
+    t90 = brentq(lambda t: e(t) - 0.9, 0, 10, xtol=1e-15)
+    t10 = brentq(lambda t: e(t) - 0.1, 0, 10, xtol=1e-15)
+    t05 = brentq(lambda t: e(t) - 0.05, 0, 20, xtol=1e-15)
+    assert m.delay_time == pytest.approx(t50, rel=1e-13)
+    assert m.rise_time == pytest.approx(t10 - t90, rel=1e-13)
+    assert m.settling_time == pytest.approx(t05, rel=1e-13)
+    assert m.first_entry_time == m.settling_time
+    assert m.overshoot == 0.0 and m.peak_time is None
+
+
+@pytest.mark.parametrize("zeta", [0.5, 0.8, 1.0])
+@pytest.mark.parametrize("e0", [1.0, 0.6, -0.8])
+def test_closed_form_metrics_agree_with_the_generic_search(zeta, e0, monkeypatch):
+    """The closed-form pieces against the Taylor flow with a grid search (the former method)."""
+    d = {0.8: 0.14, 1.0: 0.055, 0.5: 0.215}[zeta]
+    for el in (Saturation(0.5), HysteresisLimiter(0.5, d), Linear()):
+        fast = simulate(hopkins(zeta), el, r=e0, t_end=20.0)
+        got = fast.metrics(0.05)
+        cross = fast.crossings(0.3 * e0)
+        with monkeypatch.context() as mp:
+            _taylor_only(mp)
+            slow = simulate(hopkins(zeta), el, r=e0, t_end=20.0)
+            ref = slow.metrics(0.05)
+            ref_cross = slow.crossings(0.3 * e0)
+        for name in ("delay_time", "rise_time", "settling_time", "first_entry_time"):
+            assert getattr(got, name) == pytest.approx(getattr(ref, name), abs=1e-12), name
+        assert got.overshoot == pytest.approx(ref.overshoot, abs=1e-14)
+        assert (got.peak_time is None) == (ref.peak_time is None)
+        np.testing.assert_allclose(cross, ref_cross, atol=1e-12)
+
+
+def test_third_order_loops_use_the_generic_search():
+    plant = control.tf([0.56], [1, 3.3, 2.52, 0])
+    resp = simulate(plant, Saturation(0.5), r=1.0, t_end=30.0)
+    m = resp.metrics(0.05)
+    for t, level in ((m.delay_time, 0.5), (m.settling_time, None)):
+        e = resp.e_at(np.array([t]))[0]  # the grid's Taylor evaluation
+        target = 0.5 if level else math.copysign(0.05, e)
+        assert e == pytest.approx(target, abs=1e-12)
+    turns = resp.extrema()
+    assert np.all(np.abs(resp.edot_at(turns)) < 1e-12)
+
+
+def test_scalar_and_grid_evaluation_agree():
+    resp = simulate(hopkins(0.5), HysteresisLimiter(0.5, 0.215), r=1.0, t_end=20.0)
+    t = np.linspace(0, 20, 57)
+    np.testing.assert_allclose([resp.e_at(float(s)) for s in t], resp.e_at(t), atol=1e-14)
+    np.testing.assert_allclose([resp.edot_at(float(s)) for s in t], resp.edot_at(t), atol=1e-14)
+    with pytest.raises(ValueError, match="t must lie"):
+        resp.e_at(21.0)
+
+
+def test_no_overshoot_has_no_peak_time():
+    # A first-order loop approaches its final value monotonically: a crossing of e_final at
+    # rounding level must not report a peak.
+    m = simulate(control.tf([1.5], [1, 0.7]), Saturation(0.4), r=1.3, t_end=40).metrics()
+    assert m.overshoot == 0.0 and m.peak_time is None
+
+
+def test_every_response_class_has_the_protocol():
+    from nlservo import ChainedResponse, ResponseBase, ResponseLike, time_optimal
+
+    resp = simulate(hopkins(0.8), Saturation(0.5), r=1.0, t_end=20.0)
+    chain = ChainedResponse([resp], [0.0], 1.0)
+    opt = time_optimal(hopkins(1.0), 0.5, 1.0)
+    for obj in (resp, chain, opt):
+        assert isinstance(obj, ResponseLike) and isinstance(obj, ResponseBase)
+        np.testing.assert_array_equal(obj.extrema(), obj.crossings_of_rate(0.0))
+    assert chain.metrics() == resp.metrics()
+    from nlservo.hardware import CircuitResponse
+
+    assert issubclass(CircuitResponse, ResponseBase)

@@ -51,15 +51,19 @@ __all__ += [
     "simulate",
 ]
 # metrics
+from ._dropout_design import dropout_for_overshoot  # noqa: E402
 from ._metrics import (  # noqa: E402
+    ResponseBase,
     SteadyOscillation,
     StepMetrics,
     detect_oscillation,
-    dropout_for_overshoot,
     step_metrics,
 )
+from ._response import ResponseLike  # noqa: E402
 
 __all__ += [
+    "ResponseBase",
+    "ResponseLike",
     "SteadyOscillation",
     "StepMetrics",
     "detect_oscillation",

@@ -20,6 +20,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.optimize import brentq
 
+from ._metrics import ResponseBase
 from .hardware._diode import _pos
 from .hardware._relay import RegenerativeComparator
 
@@ -240,7 +241,7 @@ class CircuitOscillation:
 
 
 @dataclass
-class CircuitResponse:
+class CircuitResponse(ResponseBase):
     """Response of :func:`simulate_circuit`, with the engine's query interface."""
 
     A: np.ndarray
@@ -336,8 +337,9 @@ class CircuitResponse:
         """Times where ``e`` crosses ``level`` (direction +1 rising, -1 falling, 0 both)."""
         return self._roots("e", float(level), int(direction), after, before)
 
-    def crossings_of_rate(self, level: float, after=-math.inf, before=math.inf, direction=0):
+    def crossings_of_rate(self, level: float = 0.0, after=-math.inf, before=None, direction=0):
         """Times where ``de/dt`` crosses ``level``."""
+        before = math.inf if before is None else before
         return self._roots("edot", float(level), int(direction), after, before)
 
     def final_error(self) -> float:
@@ -345,12 +347,6 @@ class CircuitResponse:
         if abs(self.edot_at(self.t_end)) > 1e-7:
             raise ValueError("the loop has not settled by t_end: increase t_end")
         return float(self.e_at(self.t_end))
-
-    def metrics(self, band: float = 0.05):
-        """Hopkins' step metrics, by the engine's :func:`nlservo.step_metrics`."""
-        from ._metrics import step_metrics
-
-        return step_metrics(self, band=band)
 
     def oscillation(self, periods: int = 4, rtol: float = 1e-6) -> CircuitOscillation:
         """Steady oscillation from the last upward crossings of ``e`` through its mean.

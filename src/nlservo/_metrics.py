@@ -1,22 +1,26 @@
-"""Figures of merit of a simulated response: Hopkins' step metrics and relay oscillations."""
+"""Figures of merit of a response: Hopkins' step metrics and relay oscillations.
+
+They read a response only through the response protocol (:class:`ResponseLike`: values,
+level crossings and turning points), so every response class of the library shares them, by
+deriving from :class:`ResponseBase`.
+"""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
-from scipy.optimize import brentq
 
-from ._elements import HysteresisLimiter
-from ._simulate import Response, simulate
+from ._response import ResponseLike
 
 __all__ = [
     "StepMetrics",
     "SteadyOscillation",
+    "ResponseBase",
     "step_metrics",
     "detect_oscillation",
-    "dropout_for_overshoot",
 ]
 
 
@@ -61,7 +65,7 @@ def _first(times: np.ndarray, after: float = -math.inf) -> float | None:
     return float(later[0]) if later.size else None
 
 
-def step_metrics(response: Response, band: float = 0.05) -> StepMetrics:
+def step_metrics(response: ResponseLike, band: float = 0.05) -> StepMetrics:
     """Delay, rise and settling times and the first overshoot of a step response.
 
     All crossing instants are found by root finding on the exact segments, so the figures do
@@ -69,8 +73,10 @@ def step_metrics(response: Response, band: float = 0.05) -> StepMetrics:
 
     Parameters
     ----------
-    response : Response
-        A step response that settles (its last branch has a stable equilibrium).
+    response : ResponseLike
+        A step response that settles (its last branch has a stable equilibrium): any
+        response of the library (:class:`nlservo.Response`, :class:`nlservo.ChainedResponse`,
+        ...).
     band : float
         Settling band in absolute units (> 0); Hopkins uses 0.05.
 
@@ -142,13 +148,15 @@ def step_metrics(response: Response, band: float = 0.05) -> StepMetrics:
     zero_cross = _first(response.crossings(e_final, direction=-int(sgn)))
     overshoot, peak_time = 0.0, None
     if zero_cross is not None:
-        turns = response.crossings_of_rate(0.0, after=zero_cross)
+        turns = response.extrema(after=zero_cross)
         if turns.size:
             peak_time = float(turns[0])
             overshoot = max(0.0, -sgn * (float(response.e_at(peak_time)) - e_final))
         else:  # still moving away at t_end
             overshoot = max(0.0, -sgn * (e_end - e_final))
             peak_time = response.t_end
+        if overshoot == 0.0:  # a crossing of e_final at rounding level is no overshoot
+            peak_time = None
     return StepMetrics(
         delay_time=delay,
         rise_time=rise,
@@ -201,8 +209,17 @@ class SteadyOscillation:
     t_start: float
 
 
+class _SwitchingResponse(ResponseLike, Protocol):
+    """A response with switchings (:class:`nlservo.Response`)."""
+
+    events: tuple
+    segments: tuple
+
+    def u_at(self, t): ...
+
+
 def detect_oscillation(
-    response: Response, *, rtol: float = 1e-7, min_periods: int = 3
+    response: _SwitchingResponse, *, rtol: float = 1e-7, min_periods: int = 3
 ) -> SteadyOscillation:
     """Detect the steady periodic switching at the end of a simulated response.
 
@@ -280,7 +297,7 @@ def detect_oscillation(
     e = np.asarray(response.e_at(tt))
     u = np.asarray(response.u_at(tt))
     # Include the exact values at the switching instants and at the turning points of e.
-    turns = response.crossings_of_rate(0.0, after=t0, before=t1)
+    turns = response.extrema(after=t0, before=t1)
     e_ext = np.concatenate([e, np.atleast_1d(response.e_at(turns)) if turns.size else []])
     has_pos, has_neg = bool(np.any(u > 0)), bool(np.any(u < 0))
     mode = "normal" if (has_pos and has_neg) else "limping"
@@ -299,75 +316,23 @@ def detect_oscillation(
     )
 
 
-def dropout_for_overshoot(
-    plant: object,
-    level: float,
-    r: float,
-    overshoot: float,
-    *,
-    t_end: float | None = None,
-    xtol: float = 1e-12,
-) -> float:
-    """The dropout point of a :class:`HysteresisLimiter` that gives exactly this first overshoot.
+class ResponseBase:
+    """Base of the response classes: the figures of merit through the response protocol.
 
-    The overshoot falls monotonically as the dropout rises from 0 (saturated until e = 0) to
-    ``level`` (the plain saturating amplifier); the dropout is found by Brent's method on the
-    exact response.
-
-    Parameters
-    ----------
-    plant : control.TransferFunction or control.StateSpace
-        The plant behind the compensated amplifier.
-    level : float
-        Saturation level of the amplifier (> 0).
-    r : float
-        Step size (!= 0).
-    overshoot : float
-        Required first overshoot, absolute units (> 0).
-
-    Returns
-    -------
-    float
-        The dropout point, in (0, level).
-
-    Raises
-    ------
-    ValueError
-        If the required overshoot lies outside what a dropout in (0, level) can give (the
-        message states the achievable range).
-
-    References
-    ----------
-    Hopkins 1964, Section II.A.2 (trajectory 2 of Fig. 3: the dropout point e).
-
-    Examples
-    --------
-    Hopkins' design example, zeta = 0.8, e0 = 1, overshoot 0.05 (graphical answer 0.14):
-
-    >>> import control
-    >>> d = dropout_for_overshoot(control.tf([1], [1, 1.6, 0]), 0.5, 1.0, 0.05)
-    >>> round(d, 4)
-    0.1494
+    A subclass provides ``t_end``, ``e_at``, ``edot_at``, ``final_error``, ``crossings`` and
+    ``crossings_of_rate`` (or overrides :meth:`extrema`); it then has :meth:`metrics` and
+    :meth:`extrema` and satisfies :class:`ResponseLike`.
     """
-    level = float(level)
-    if not math.isfinite(level) or level <= 0:
-        raise ValueError(f"level must be a finite number > 0, got {level!r}")
-    r = float(r)
-    if not math.isfinite(r) or r == 0:
-        raise ValueError(f"r must be a finite, non-zero step, got {r!r}")
-    overshoot = float(overshoot)
-    if not math.isfinite(overshoot) or overshoot <= 0:
-        raise ValueError(f"overshoot must be a finite number > 0, got {overshoot!r}")
 
-    def os_of(d: float) -> float:
-        resp = simulate(plant, HysteresisLimiter(level, d), r=r, t_end=t_end)
-        return resp.metrics(band=abs(r)).overshoot
+    def extrema(self, after: float = 0.0, before: float | None = None) -> np.ndarray:
+        """Increasing times in ``(after, before]`` where ``e`` turns (``de/dt`` changes sign)."""
+        return self.crossings_of_rate(0.0, after=after, before=before)  # type: ignore[attr-defined]
 
-    lo, hi = level * 1e-9, level * (1 - 1e-9)
-    f_lo, f_hi = os_of(lo) - overshoot, os_of(hi) - overshoot
-    if f_lo < 0 or f_hi > 0:
-        raise ValueError(
-            f"overshoot must lie between {f_hi + overshoot:.6g} (dropout at the level) and "
-            f"{f_lo + overshoot:.6g} (dropout at 0) for this plant and step; got {overshoot}"
-        )
-    return float(brentq(lambda d: os_of(d) - overshoot, lo, hi, xtol=xtol))
+    def metrics(self, band: float = 0.05) -> StepMetrics:
+        """Hopkins' step-response figures of merit; see :func:`nlservo.step_metrics`.
+
+        ``band`` is the settling band in absolute units of ``e`` (> 0). Returns a
+        :class:`nlservo.StepMetrics`; raises ``ValueError`` for a response without a step
+        or one that does not settle.
+        """
+        return step_metrics(self, band=band)  # type: ignore[arg-type]

@@ -35,6 +35,8 @@ import scipy.optimize
 import scipy.special
 
 from ._lti import AffineFlow, StateSpaceData, as_state_space
+from ._metrics import ResponseBase
+from ._response import merge_times
 from ._validate import finite as _finite
 
 __all__ = [
@@ -179,7 +181,7 @@ def _march(A: np.ndarray, b: np.ndarray, x0: np.ndarray, dt: float, m: int) -> n
 # the result
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
-class TimeOptimalResult:
+class TimeOptimalResult(ResponseBase):
     """A minimum-time bang-bang control and its exact trajectory.
 
     Attributes
@@ -411,12 +413,6 @@ class TimeOptimalResult:
         """Error rate on :attr:`t`."""
         return self._grid["edot"]
 
-    def metrics(self, band: float = 0.05):
-        """Hopkins' step-response figures of merit; see :func:`nlservo.step_metrics`."""
-        from ._metrics import step_metrics
-
-        return step_metrics(self, band=band)
-
     def sample(self, num: int = 401, t_end: float | None = None) -> dict[str, np.ndarray]:
         """The trajectory on a grid of ``num`` times over ``[0, t_end]`` (default ``t_f``),
         with the switching instants included: keys ``t, x, u, c, e, edot``."""
@@ -480,11 +476,7 @@ class TimeOptimalResult:
                         out.append(scipy.optimize.brentq(g1, tt[i], tt[i + 1], xtol=1e-15))
                     else:  # the sign change is at rounding level: keep the closer end
                         out.append(float(tt[i] if abs(fa) <= abs(fb) else tt[i + 1]))
-        merged: list[float] = []
-        for t_hit in sorted(out):  # a crossing at a switching may be seen from both sides
-            if not merged or t_hit - merged[-1] > 1e-12 * max(1.0, t_hit):
-                merged.append(t_hit)
-        return merged
+        return merge_times(out).tolist()  # a crossing at a switching is seen from both sides
 
     def crossings(self, level: float, direction: int = 0) -> np.ndarray:
         """Exact times in ``[0, t_f]`` where ``e(t)`` crosses ``level``.

@@ -29,10 +29,12 @@ import control
 import numpy as np
 import scipy.optimize
 
+from ._dropout_design import dropout_for_overshoot
 from ._elements import Element, HysteresisLimiter, Saturation
 from ._lti import AffineFlow, as_state_space
-from ._metrics import StepMetrics, dropout_for_overshoot, step_metrics
+from ._metrics import ResponseBase, StepMetrics, step_metrics
 from ._optimal import TimeOptimalResult, time_optimal
+from ._response import merge_times
 from ._simulate import Response, simulate
 from ._validate import finite as _finite
 from ._validate import positive as _positive
@@ -382,7 +384,7 @@ def approximate_deceleration(
 # --------------------------------------------------------------------------------------------
 # a response made of consecutive parts (open-loop bang-bang, then a closed loop)
 # --------------------------------------------------------------------------------------------
-class ChainedResponse:
+class ChainedResponse(ResponseBase):
     """Consecutive response pieces, each valid from its start time on.
 
     ``parts`` are Response-like objects (``e_at``, ``edot_at``, ``x_at``, ``u_at``,
@@ -404,6 +406,10 @@ class ChainedResponse:
         self.ends = np.r_[self.starts[1:], self.t_end]
 
     def _eval(self, name: str, t: float | np.ndarray):
+        if np.ndim(t) == 0 and name != "x_at":  # one instant: the part's scalar evaluation
+            k = int(np.searchsorted(self.starts, t, side="right")) - 1
+            k = min(max(k, 0), len(self.parts) - 1)
+            return getattr(self.parts[k], name)(float(t) - self.starts[k])
         ta = np.atleast_1d(np.asarray(t, dtype=float))
         idx = np.clip(np.searchsorted(self.starts, ta, side="right") - 1, 0, len(self.parts) - 1)
         first = getattr(self.parts[0], name)(np.array([0.0]))
@@ -433,20 +439,13 @@ class ChainedResponse:
         """The last part's final error."""
         return self.parts[-1].final_error()
 
-    def _merge(self, times: list[float]) -> np.ndarray:
-        out: list[float] = []
-        for t in sorted(times):
-            if not out or t - out[-1] > 1e-12 * max(1.0, t):
-                out.append(t)
-        return np.array(out)
-
     def crossings(self, level: float, direction: int = 0) -> np.ndarray:
         """Times where ``e`` crosses ``level`` (each part within its own interval)."""
         hits: list[float] = []
         for p, a, b in zip(self.parts, self.starts, self.ends, strict=True):
             tc = np.asarray(p.crossings(level, direction)) + a
             hits.extend(float(x) for x in tc if a <= x <= b)
-        return self._merge(hits)
+        return merge_times(hits)
 
     def crossings_of_rate(
         self, level: float = 0.0, *, after: float = 0.0, before: float | None = None
@@ -460,11 +459,7 @@ class ChainedResponse:
                 continue
             tc = np.asarray(p.crossings_of_rate(level, after=lo - a, before=hi - a)) + a
             hits.extend(float(x) for x in tc if lo < x <= hi)
-        return self._merge(hits)
-
-    def metrics(self, band: float = 0.05) -> StepMetrics:
-        """Hopkins' step-response figures of merit (:func:`nlservo.step_metrics`)."""
-        return step_metrics(self, band=band)
+        return merge_times(hits)
 
 
 @dataclass(frozen=True, eq=False)

@@ -18,6 +18,7 @@ accumulation of switchings is detected and reported by :class:`ChatteringError`.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -25,6 +26,9 @@ import numpy as np
 
 from ._elements import Element
 from ._lti import AffineFlow, StateSpaceData, as_state_space
+from ._metrics import ResponseBase, SteadyOscillation, detect_oscillation
+from ._response import merge_times
+from ._segment_form import SegmentForm, TaylorForm, closed_form, first_nonnegative
 from ._validate import finite
 
 __all__ = [
@@ -280,8 +284,79 @@ def _grid_default(t_end: float) -> np.ndarray:
     return np.linspace(0.0, t_end, 1001)
 
 
+class _Pieces:
+    """A response cut at its switchings and at the turning points of ``e``.
+
+    Each segment's error in closed form (:mod:`nlservo._segment_form`); between consecutive
+    cuts ``e`` is monotone, so a level is crossed on a piece exactly when the piece's end
+    values straddle it, and the crossing is refined inside that piece alone.
+    """
+
+    def __init__(self, resp: Response) -> None:
+        loop = resp._loop
+        self.starts = [seg.t0 for seg in resp.segments]
+        self.forms: list[SegmentForm] = []
+        self.edot0: list[float] = []  # e' at each segment's start (after its switching)
+        self.turns: list[float] = []  # turning points of e, absolute times
+        # the pieces: segment index, offsets [a, b], e at both ends, first of its segment
+        self.rows: list[tuple[int, float, float, float, float, bool]] = []
+        for k, seg in enumerate(resp.segments):
+            span = seg.t1 - seg.t0
+            e_b, c = loop.output(seg.branch)
+            form = closed_form(seg.flow, e_b, c, seg.x0, span) if span > 0 else None
+            if form is None:  # not second order, or no well-conditioned closed form
+                turning: list[float] = []
+                if span > 0:
+                    hits = [
+                        t - seg.t0
+                        for d in (1, -1)
+                        for t in resp._segment_crossings(seg, 0.0, d, rate=True)
+                    ]
+                    turning = [t for t in merge_times(hits).tolist() if 0.0 < t < span]
+                form = TaylorForm(seg.flow, e_b, c, seg.x0, max(span, 0.0), turning)
+            self.forms.append(form)
+            e_a, ed_a = form.e_rate(0.0)
+            self.edot0.append(ed_a)
+            if span <= 0:
+                continue
+            cuts = [0.0, *form.turning_points(), span]
+            values = [e_a] + [form.e(tau) for tau in cuts[1:]]
+            for i in range(len(cuts) - 1):
+                self.rows.append((k, cuts[i], cuts[i + 1], values[i], values[i + 1], i == 0))
+            self.turns.extend(seg.t0 + tau for tau in cuts[1:-1])
+
+    def segment(self, t: float) -> int:
+        """Index of the segment that holds ``t`` (the later one at a switching instant)."""
+        return min(max(bisect_right(self.starts, t) - 1, 0), len(self.starts) - 1)
+
+    def crossings(self, resp: Response, level: float, d: int) -> list[float]:
+        """Times where ``d (e - level)`` goes from negative to non-negative."""
+        out: list[float] = []
+        for k, a, b, e_a, e_b, first in self.rows:
+            s_a, s_b = d * (e_a - level), d * (e_b - level)
+            if first and abs(s_a) <= 1e-12 * max(1.0, abs(s_a), abs(s_b)):
+                # Starting on the level (a crossing exactly at the switching that began the
+                # segment): it counts if e moves through the level there; else the start is
+                # the non-negative side. Duplicates from the previous segment are merged.
+                sd = d * self.edot0[k]
+                if sd > 1e-12 * max(1.0, abs(sd)):
+                    out.append(resp.segments[k].t0)
+                continue
+            if not (s_a < 0.0 <= s_b):
+                continue
+            form = self.forms[k]
+
+            def s(tau: float, _f=form, _d=float(d)) -> tuple[float, float]:
+                e, ed = _f.e_rate(tau)
+                return _d * (e - level), _d * ed
+
+            guess = a + (b - a) * (-s_a / (s_b - s_a))  # regula falsi on the monotone piece
+            out.append(resp.segments[k].t0 + first_nonnegative(s, a, b, guess))
+        return out
+
+
 @dataclass
-class Response:
+class Response(ResponseBase):
     """Exact response of a switching feedback loop.
 
     Attributes
@@ -354,18 +429,38 @@ class Response:
             u[sel] = seg.gain * e[sel] + seg.offset
         return x, e, edot, u
 
+    def _pieces(self) -> _Pieces:
+        """The closed forms and monotone pieces, built on first use (segments never change)."""
+        pieces = self.__dict__.get("_pieces_cache")
+        if pieces is None:
+            pieces = self.__dict__["_pieces_cache"] = _Pieces(self)
+        return pieces
+
+    def _scalar(self, t: float) -> tuple[float, float]:
+        """``(e, e')`` at one instant from the segment's closed form."""
+        t = float(t)
+        if not 0.0 <= t <= self.t_end * (1 + 1e-12):
+            raise ValueError(f"t must lie in [0, t_end] = [0, {self.t_end}]")
+        pieces = self._pieces()
+        k = pieces.segment(t)
+        return pieces.forms[k].e_rate(t - self.segments[k].t0)
+
     def x_at(self, t: float | np.ndarray) -> np.ndarray:
         """Plant state at time(s) ``t`` (exact)."""
         x = self._evaluate(t)[0]
         return x if np.ndim(t) else x[0]
 
     def e_at(self, t: float | np.ndarray) -> float | np.ndarray:
-        """Error ``e = r - c`` at time(s) ``t`` (exact)."""
+        """Error ``e = r - c`` at time(s) ``t`` (exact; one instant from the closed form)."""
+        if np.ndim(t) == 0:
+            return self._scalar(t)[0]
         e = self._evaluate(t)[1]
         return e if np.ndim(t) else float(e[0])
 
     def edot_at(self, t: float | np.ndarray) -> float | np.ndarray:
-        """Error rate at time(s) ``t`` (exact)."""
+        """Error rate at time(s) ``t`` (exact; one instant from the closed form)."""
+        if np.ndim(t) == 0:
+            return self._scalar(t)[1]
         ed = self._evaluate(t)[2]
         return ed if np.ndim(t) else float(ed[0])
 
@@ -378,49 +473,46 @@ class Response:
         """Exact times where ``e`` crosses ``level`` (``direction`` +1 rising, -1 falling, 0 both).
 
         A tangential touch of the level counts as a crossing; a start exactly on the level
-        does not.
+        does not. Each crossing is bracketed by the monotone piece of ``e`` it lies on
+        (between switchings and turning points, known in closed form) and refined by Newton's
+        method to rounding.
         """
         if direction not in (-1, 0, 1):
             raise ValueError(f"direction must be -1, 0 or +1, got {direction!r}")
         level = finite("level", level)
+        pieces = self._pieces()
         out: list[float] = []
         for d in (1, -1) if direction == 0 else (direction,):
-            for seg in self.segments:
-                out.extend(self._segment_crossings(seg, level, d))
-        out.sort()
-        merged: list[float] = []
-        for t_hit in out:  # a crossing at a segment boundary may be seen from both sides
-            if not merged or t_hit - merged[-1] > 1e-12 * max(1.0, t_hit):
-                merged.append(t_hit)
-        return np.array(merged)
+            out.extend(pieces.crossings(self, level, d))
+        return merge_times(out)
 
     def crossings_of_rate(
         self, level: float = 0.0, *, after: float = 0.0, before: float | None = None
     ) -> np.ndarray:
         """Exact times in ``(after, before]`` where the error rate ``de/dt`` crosses ``level``.
 
-        With ``level = 0`` these are the turning points (extrema) of ``e``. Where the rate jumps
-        across the level at a switching instant (a plant with relative degree one), that
-        instant is included.
+        With ``level = 0`` these are the turning points (extrema) of ``e``, in closed form.
+        Where the rate jumps across the level at a switching instant (a plant with relative
+        degree one), that instant is included.
         """
+        level = finite("level", level)
         before = self.t_end if before is None else float(before)
+        pieces = self._pieces()
         out: list[float] = []
-        for d in (1, -1):
-            for seg in self.segments:
-                if seg.t1 <= after or seg.t0 > before:
-                    continue
-                out.extend(self._segment_crossings(seg, level, d, rate=True))
+        if level == 0.0:
+            out.extend(pieces.turns)
+        else:
+            for d in (1, -1):
+                for seg in self.segments:
+                    if seg.t1 <= after or seg.t0 > before:
+                        continue
+                    out.extend(self._segment_crossings(seg, level, d, rate=True))
         for ev in self.events:
             left = ev.edot - level
-            right = float(self.edot_at(ev.time)) - level if ev.time <= self.t_end else left
+            right = pieces.edot0[pieces.segment(ev.time)] - level
             if left * right < 0:
                 out.append(ev.time)
-        out = sorted(t for t in out if after < t <= before)
-        merged: list[float] = []
-        for t_hit in out:
-            if not merged or t_hit - merged[-1] > 1e-12 * max(1.0, t_hit):
-                merged.append(t_hit)
-        return np.array(merged)
+        return merge_times(t for t in out if after < t <= before)
 
     def _segment_crossings(
         self, seg: Segment, level: float, d: int, rate: bool = False
@@ -474,6 +566,12 @@ class Response:
         Raises ``ValueError`` if the last branch has no stable equilibrium (e.g. a relay loop
         that oscillates, or an unstable loop).
         """
+        cached = self.__dict__.get("_final_error_cache")
+        if cached is None:
+            cached = self.__dict__["_final_error_cache"] = self._final_error()
+        return cached
+
+    def _final_error(self) -> float:
         seg = self.segments[-1]
         lam = seg.flow.eigenvalues
         xe = seg.flow.equilibrium()
@@ -493,26 +591,13 @@ class Response:
             ) from None
         return e_eq
 
-    def metrics(self, band: float = 0.05):
-        """Hopkins' step-response figures of merit; see :func:`nlservo.step_metrics`.
-
-        ``band`` is the settling band in absolute units of ``e`` (> 0). Returns a
-        :class:`nlservo.StepMetrics`; raises ``ValueError`` for a response without a step
-        (``r = 0`` from rest) or one that does not settle.
-        """
-        from ._metrics import step_metrics
-
-        return step_metrics(self, band=band)
-
-    def oscillation(self, **kwargs):
+    def oscillation(self, **kwargs) -> SteadyOscillation:
         """The steady oscillation reached by a switching loop; see :func:`nlservo.detect_oscillation`.
 
         Keyword arguments (``rtol``, ``min_periods``) are passed on. Returns a
         :class:`nlservo.SteadyOscillation`; raises ``ValueError`` if the response does not end
         in a steady periodic switching.
         """
-        from ._metrics import detect_oscillation
-
         return detect_oscillation(self, **kwargs)
 
 
