@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-__all__ = ["finite", "positive", "nonnegative"]
+__all__ = ["finite", "positive", "nonnegative", "positive_or_inf", "one_of"]
 
 
 def finite(name: str, value: object) -> float:
@@ -40,3 +40,23 @@ def nonnegative(name: str, value: object) -> float:
     if out < 0:
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return out
+
+
+def positive_or_inf(name: str, value: object) -> float:
+    """``value`` as a float, or ``ValueError`` unless it is > 0 (``inf`` allowed: an ideal part)."""
+    if isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name} must be a number > 0 (inf allowed), got the boolean {value!r}")
+    try:
+        out = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number > 0 (inf allowed), got {value!r}") from None
+    if not out > 0:  # NaN fails too
+        raise ValueError(f"{name} must be a number > 0 (inf allowed), got {value!r}")
+    return out
+
+
+def one_of(name: str, value: object, choices: tuple[object, ...] | list[object]) -> object:
+    """``value`` itself, or ``ValueError`` listing the allowed ``choices``."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+    return value

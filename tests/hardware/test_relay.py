@@ -130,14 +130,14 @@ def test_vga_nonlinearity_limits():
     ],
 )
 def test_comparator_factories_name_delta(make):
-    with pytest.raises(ValueError, match=r"^delta must lie in \(0, inf\)"):
+    with pytest.raises(ValueError, match=r"^delta must be a finite (number > 0|real number)"):
         make()
 
 
 def test_comparator_factory_delta_against_given_clamp():
     with pytest.raises(ValueError, match=r"^delta must lie in \(0, clamp\)"):
         RegenerativeComparator.positive_feedback(10.0, 5.0, K2W_LIKE, clamp=3.0)
-    with pytest.raises(ValueError, match="^clamp must lie"):
+    with pytest.raises(ValueError, match="^clamp must be a finite number > 0"):
         RegenerativeComparator.positive_feedback(10.0, 5.0, K2W_LIKE, clamp=-3.0)
 
 
@@ -154,7 +154,7 @@ def test_switching_delay_slew_limit_and_ideal_limit():
         10.0, 5.0, 10.0, dc_gain=1e6, unity_gain=2 * math.pi * 1e9, slew_rate=1e10
     )
     assert quick.switching_delay(1e4) < 1e-3 * fast
-    with pytest.raises(ValueError, match="^slope must lie"):
+    with pytest.raises(ValueError, match="^slope must be a finite number > 0"):
         c.switching_delay(-1.0)
     with pytest.raises(ValueError, match="unity_gain"):
         RegenerativeComparator(10.0, 5.0, 10.0, dc_gain=1e4).switching_delay(1.0)

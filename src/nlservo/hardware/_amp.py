@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from .._validate import positive, positive_or_inf
+
 __all__ = [
     "OpAmp",
     "Summer",
@@ -37,14 +39,6 @@ __all__ = [
 ]
 
 _SECONDS_PER_DAY = 86400.0
-
-
-def _check_positive(name: str, value: float, *, allow_inf: bool = False) -> float:
-    value = float(value)
-    if not (value > 0.0) or (math.isinf(value) and not allow_inf) or math.isnan(value):
-        rng = "(0, inf]" if allow_inf else "(0, inf)"
-        raise ValueError(f"{name} must lie in {rng}, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -89,8 +83,8 @@ class OpAmp:
     def __post_init__(self) -> None:
         if not (float(self.dc_gain) > 1.0):
             raise ValueError(f"dc_gain must lie in (1, inf], got {self.dc_gain!r}")
-        _check_positive("pole_hz", self.pole_hz, allow_inf=True)
-        _check_positive("output_limit", self.output_limit, allow_inf=True)
+        positive_or_inf("pole_hz", self.pole_hz)
+        positive_or_inf("output_limit", self.output_limit)
         if not (float(self.drift_per_day) >= 0.0) or math.isinf(float(self.drift_per_day)):
             raise ValueError(f"drift_per_day must lie in [0, inf), got {self.drift_per_day!r}")
 
@@ -249,7 +243,7 @@ class Summer:
         if len(self.gains) == 0:
             raise ValueError("gains must hold at least one input gain")
         for g in self.gains:
-            _check_positive("gains", g)
+            positive("gains", g)
 
     @property
     def noise_gain(self) -> float:
@@ -330,11 +324,11 @@ class Integrator:
     gains: tuple[float, ...] = (1.0,)
 
     def __post_init__(self) -> None:
-        _check_positive("rc", self.rc)
+        positive("rc", self.rc)
         if len(self.gains) == 0:
             raise ValueError("gains must hold at least one input gain")
         for g in self.gains:
-            _check_positive("gains", g)
+            positive("gains", g)
 
     @property
     def total_gain(self) -> float:
@@ -423,7 +417,7 @@ def rescale_time(sys: control.TransferFunction, time_scale: float) -> control.Tr
     >>> H.num[0][0].tolist(), H.den[0][0].tolist()
     ([1.0], [1.0, 0.0])
     """
-    beta = _check_positive("time_scale", time_scale)
+    beta = positive("time_scale", time_scale)
     num = _poly(sys.num[0][0])
     den = _poly(sys.den[0][0])
     # H(s/beta): coefficient of s^k is divided by beta^k; then normalise.
@@ -484,7 +478,7 @@ def computer_plant(
         raise ValueError("plant must be a control.TransferFunction")
     if plant.ninputs != 1 or plant.noutputs != 1:
         raise ValueError("plant must be SISO")
-    beta = _check_positive("time_scale", time_scale)
+    beta = positive("time_scale", time_scale)
     num = np.trim_zeros(_poly(plant.num[0][0]), "f")
     den = np.trim_zeros(_poly(plant.den[0][0]), "f")
     n = len(den) - 1

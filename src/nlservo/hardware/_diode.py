@@ -33,6 +33,7 @@ import numpy as np
 from scipy.special import wrightomega
 
 from .._elements import Relay, Saturation
+from .._validate import nonnegative, positive
 from ._amp import OpAmp
 
 __all__ = ["Diode", "DiodeLimiter", "DeadZoneLimiter", "FeedbackLimiter"]
@@ -40,6 +41,7 @@ __all__ = ["Diode", "DiodeLimiter", "DeadZoneLimiter", "FeedbackLimiter"]
 _K_OVER_Q = 1.380649e-23 / 1.602176634e-19  # V/K
 
 
+# Only nlservo._hardware_loop still uses this; every other check is in nlservo._validate.
 def _pos(name: str, value: float, *, allow_zero: bool = False, allow_inf: bool = False) -> float:
     value = float(value)
     ok = (value >= 0.0) if allow_zero else (value > 0.0)
@@ -87,10 +89,10 @@ class Diode:
     temperature: float = 300.15
 
     def __post_init__(self) -> None:
-        _pos("saturation_current", self.saturation_current)
-        _pos("emission", self.emission)
-        _pos("series_resistance", self.series_resistance, allow_zero=True)
-        _pos("temperature", self.temperature)
+        positive("saturation_current", self.saturation_current)
+        positive("emission", self.emission)
+        nonnegative("series_resistance", self.series_resistance)
+        positive("temperature", self.temperature)
 
     @property
     def nvt(self) -> float:
@@ -132,7 +134,7 @@ class Diode:
     def scaled(self, factor: float) -> Diode:
         """The same diode with ``n V_T`` and ``r_s`` multiplied by ``factor`` (the ideal limit
         is ``factor -> 0``)."""
-        factor = _pos("factor", factor)
+        factor = positive("factor", factor)
         return Diode(
             saturation_current=self.saturation_current,
             emission=self.emission * factor,
@@ -217,11 +219,11 @@ class DiodeLimiter:
     bias: float = field(init=False)
 
     def __post_init__(self) -> None:
-        _pos("level", self.level)
-        _pos("slope", self.slope)
-        _pos("input_resistance", self.input_resistance)
-        _pos("load_resistance", self.load_resistance)
-        _pos("bias_resistance", self.bias_resistance, allow_zero=True)
+        positive("level", self.level)
+        positive("slope", self.slope)
+        positive("input_resistance", self.input_resistance)
+        positive("load_resistance", self.load_resistance)
+        nonnegative("bias_resistance", self.bias_resistance)
         e0 = self.level * self.load_resistance / self.feedback_resistance
         object.__setattr__(self, "bias", e0)
         if self.calibrate:
@@ -348,8 +350,8 @@ class DeadZoneLimiter:
     limiter: DiodeLimiter | None = None
 
     def __post_init__(self) -> None:
-        _pos("width", self.width)
-        _pos("slope", self.slope)
+        positive("width", self.width)
+        positive("slope", self.slope)
         if self.limiter is None:
             object.__setattr__(self, "limiter", DiodeLimiter(self.width))
         elif abs(self.limiter.slope - 1.0) > 1e-12:
@@ -421,13 +423,13 @@ class FeedbackLimiter:
     bias: float = field(init=False)
 
     def __post_init__(self) -> None:
-        _pos("level", self.level)
+        positive("level", self.level)
         if self.slope is not None:
-            _pos("slope", self.slope)
+            positive("slope", self.slope)
         elif self.amp.is_ideal and self.diode.nvt == 0:
             raise ValueError("slope=None needs a finite amp gain or a real diode")
-        _pos("input_resistance", self.input_resistance)
-        _pos("bias_resistance", self.bias_resistance, allow_zero=True)
+        positive("input_resistance", self.input_resistance)
+        nonnegative("bias_resistance", self.bias_resistance)
         object.__setattr__(self, "bias", float(self.level))
         if self.calibrate:
             if self.slope is not None:

@@ -79,13 +79,6 @@ def _step(plant, element, r: float, t_end: float):
     return simulate(plant, element, r=r, t_end=t_end)
 
 
-def _check_pos(name: str, value: float) -> float:
-    value = float(value)
-    if not (0.0 < value < math.inf):
-        raise ValueError(f"{name} must lie in (0, inf), got {value!r}")
-    return value
-
-
 def max_shifts(rows: list[dict], key: str = "case") -> dict[str, dict[str, float]]:
     """Largest ``|metric - ideal metric|`` per imperfection over all cases.
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from ._diode import _pos
+from .._validate import nonnegative, positive
 
 __all__ = ["NoiseGenerator", "NarrowBandpass", "line_spectrum"]
 
@@ -67,12 +67,12 @@ class NoiseGenerator:
     order: int = 1
 
     def __post_init__(self) -> None:
-        _pos("rms", self.rms)
-        _pos("low_hz", self.low_hz)
+        positive("rms", self.rms)
+        positive("low_hz", self.low_hz)
         if not (float(self.high_hz) > float(self.low_hz)):
             raise ValueError(f"high_hz must exceed low_hz = {self.low_hz!r}, got {self.high_hz!r}")
-        _pos("hum_rms", self.hum_rms, allow_zero=True)
-        _pos("hum_hz", self.hum_hz)
+        nonnegative("hum_rms", self.hum_rms)
+        positive("hum_hz", self.hum_hz)
         if int(self.hum_harmonics) < 1:
             raise ValueError(f"hum_harmonics must be >= 1, got {self.hum_harmonics!r}")
         if int(self.order) < 1:
@@ -103,8 +103,8 @@ class NoiseGenerator:
         ``fs`` must exceed ``2 high_hz``. The band-pass is run over a lead-in of ten
         low-edge time constants that is then discarded, so the output is stationary.
         """
-        _pos("duration", duration)
-        fs = _pos("fs", fs)
+        positive("duration", duration)
+        fs = positive("fs", fs)
         if fs <= 2.0 * self.high_hz:
             raise ValueError(f"fs must exceed 2 high_hz = {2 * self.high_hz!r}, got {fs!r}")
         rng = np.random.default_rng(seed)
@@ -151,8 +151,8 @@ class NarrowBandpass:
     q: float = 10.0
 
     def __post_init__(self) -> None:
-        _pos("center_hz", self.center_hz)
-        _pos("q", self.q)
+        positive("center_hz", self.center_hz)
+        positive("q", self.q)
 
     def gain(self, f: float | np.ndarray) -> float | np.ndarray:
         """``|H(j 2 pi f)| = 1 / sqrt(1 + q^2 (f/f0 - f0/f)^2)``."""
@@ -167,7 +167,7 @@ class NarrowBandpass:
 
     def apply(self, v: np.ndarray, fs: float) -> np.ndarray:
         """Filter samples ``v`` taken at ``fs`` (bilinear transform, pre-warped at f0)."""
-        fs = _pos("fs", fs)
+        fs = positive("fs", fs)
         # pre-warp the centre so that the digital filter peaks exactly at f0
         w0 = 2.0 * fs * math.tan(math.pi * self.center_hz / fs)
         b, a = signal.bilinear([w0 / self.q, 0.0], [1.0, w0 / self.q, w0 * w0], fs=fs)
@@ -210,8 +210,8 @@ def line_spectrum(
     >>> excess > 20
     True
     """
-    fs = _pos("fs", fs)
-    _pos("line_hz", line_hz)
+    fs = positive("fs", fs)
+    positive("line_hz", line_hz)
     v = np.asarray(v, dtype=float)
     if nperseg is None:
         nperseg = max(256, min(v.size, int(fs)))

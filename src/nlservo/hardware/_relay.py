@@ -26,8 +26,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .._elements import Relay
+from .._validate import nonnegative, positive, positive_or_inf
 from ._amp import OpAmp
-from ._diode import DeadZoneLimiter, Diode, FeedbackLimiter, _pos
+from ._diode import DeadZoneLimiter, Diode, FeedbackLimiter
 
 __all__ = [
     "RegenerativeComparator",
@@ -42,9 +43,9 @@ __all__ = [
 def _check_delta(delta: float, clamp: float | None) -> None:
     """Validate a factory's ``delta`` (and ``clamp``) before the clamp is derived from it."""
     if clamp is None:
-        _pos("delta", delta)
+        positive("delta", delta)
         return
-    L = _pos("clamp", clamp)
+    L = positive("clamp", clamp)
     d = float(delta)
     if not (0.0 < d < L):
         raise ValueError(f"delta must lie in (0, clamp) = (0, {L:g}), got {delta!r}")
@@ -110,8 +111,8 @@ class RegenerativeComparator:
     clamp_stiffness: float = 1e3
 
     def __post_init__(self) -> None:
-        _pos("h", self.h)
-        _pos("clamp", self.clamp)
+        positive("h", self.h)
+        positive("clamp", self.clamp)
         d = float(self.delta)
         if not (0.0 < d < self.clamp):
             raise ValueError(f"delta must lie in (0, clamp) = (0, {self.clamp}), got {d!r}")
@@ -120,8 +121,8 @@ class RegenerativeComparator:
                 f"dc_gain must exceed 1/beta = {1.0 / self.beta:.6g} (bistability), "
                 f"got {self.dc_gain!r}"
             )
-        _pos("unity_gain", self.unity_gain, allow_inf=True)
-        _pos("slew_rate", self.slew_rate, allow_inf=True)
+        positive_or_inf("unity_gain", self.unity_gain)
+        positive_or_inf("slew_rate", self.slew_rate)
         if not (0.0 < float(self.reshape) <= 1.0):
             raise ValueError(f"reshape must lie in (0, 1], got {self.reshape!r}")
         if not (float(self.clamp_stiffness) > 1.0):
@@ -149,8 +150,8 @@ class RegenerativeComparator:
         if amp.is_ideal:
             raise ValueError("amp must have a finite dc_gain")
         _check_delta(delta, clamp)
-        _pos("load_capacitance", load_capacitance)
-        _pos("output_current", output_current)
+        positive("load_capacitance", load_capacitance)
+        positive("output_current", output_current)
         L = 2.0 * float(delta) if clamp is None else float(clamp)
         wt = 2.0 * math.pi * amp.unity_gain_hz
         return cls(
@@ -227,7 +228,7 @@ class RegenerativeComparator:
 
         Returns the ``solve_ivp`` result; ``t_events[0]`` holds the times where ``y`` crosses 0.
         """
-        _pos("t_end", t_end)
+        positive("t_end", t_end)
         y0 = -self.clamp if y0 is None else float(y0)
 
         def f(t, z):
@@ -260,8 +261,8 @@ class RegenerativeComparator:
         ValueError
             If the element does not switch at this amplitude.
         """
-        a = _pos("amplitude", amplitude)
-        f = _pos("frequency", frequency)
+        a = positive("amplitude", amplitude)
+        f = positive("frequency", frequency)
         w = 2.0 * math.pi * f
         period = 1.0 / f
         sol = self.respond(lambda t: a * math.sin(w * t), cycles * period, max_step=period / 50)
@@ -323,7 +324,7 @@ class RegenerativeComparator:
         >>> 10.0 / 1e6 < d < 3e-5                      # about L / SR = 10 us, plus regeneration
         True
         """
-        s = _pos("slope", slope)
+        s = positive("slope", slope)
         if math.isinf(self.unity_gain):
             raise ValueError("switching_delay needs a finite unity_gain")
         th = self.static_half_width()
@@ -399,9 +400,9 @@ class OnOffDeadZone:
     bias_resistance: float = 250.0
 
     def __post_init__(self) -> None:
-        _pos("h", self.h)
-        _pos("delta", self.delta)
-        _pos("bias_resistance", self.bias_resistance, allow_zero=True)
+        positive("h", self.h)
+        positive("delta", self.delta)
+        nonnegative("bias_resistance", self.bias_resistance)
         if not (abs(float(self.mismatch)) < 1.0):
             raise ValueError(f"mismatch must lie in (-1, 1), got {self.mismatch!r}")
 
@@ -458,7 +459,7 @@ def ideal_backlash(x: np.ndarray, width: float, y0: float = 0.0) -> np.ndarray:
     >>> ideal_backlash([0.0, 2.0, 1.5, 0.0], 1.0).tolist()
     [0.0, 1.0, 1.0, 1.0]
     """
-    width = _pos("width", width, allow_zero=True)
+    width = nonnegative("width", width)
     x = np.asarray(x, dtype=float)
     y = np.empty_like(x)
     prev = float(y0)
@@ -506,13 +507,13 @@ class DeadZoneBacklash:
     deadzone: DeadZoneLimiter | None = None
 
     def __post_init__(self) -> None:
-        _pos("width", self.width)
-        _pos("gain", self.gain)
-        _pos("time_constant", self.time_constant)
+        positive("width", self.width)
+        positive("gain", self.gain)
+        positive("time_constant", self.time_constant)
 
     def frequency_limit(self, factor: float = 0.01) -> float:
         """``factor K / T`` (the thesis: ``factor = 1/100``)."""
-        return _pos("factor", factor) * self.gain / self.time_constant
+        return positive("factor", factor) * self.gain / self.time_constant
 
     def _dz(self, v: float) -> float:
         if self.deadzone is not None:
@@ -539,8 +540,8 @@ class DeadZoneBacklash:
     def tracking_error(self, amplitude: float, omega: float, cycles: int = 3) -> float:
         """Peak deviation from the ideal backlash over the last cycle, relative to the
         amplitude, for the input ``a sin(omega t)``."""
-        a = _pos("amplitude", amplitude)
-        w = _pos("omega", omega)
+        a = positive("amplitude", amplitude)
+        w = positive("omega", omega)
         t = np.linspace(0.0, cycles * 2 * math.pi / w, cycles * 2000 + 1)
         x = a * np.sin(w * t)
         y = self.respond(lambda tt: a * math.sin(w * tt), t)
@@ -593,10 +594,10 @@ class DiodeBacklash:
     diode: Diode = field(default_factory=Diode)
 
     def __post_init__(self) -> None:
-        _pos("width", self.width)
-        _pos("capacitance", self.capacitance)
-        _pos("resistance", self.resistance)
-        _pos("input_resistance", self.input_resistance, allow_inf=True)
+        positive("width", self.width)
+        positive("capacitance", self.capacitance)
+        positive("resistance", self.resistance)
+        positive_or_inf("input_resistance", self.input_resistance)
 
     def droop_time_constant(self) -> float:
         """``R_in C`` in seconds."""
@@ -685,7 +686,7 @@ class VariableGainAmplifier:
         if self.kind not in ("a", "b"):
             raise ValueError(f"kind must be one of ['a', 'b'], got {self.kind!r}")
         for name in ("r1", "r2", "r", "rf", "ri", "rp"):
-            _pos(name, getattr(self, name))
+            positive(name, getattr(self, name))
 
     def gain(self, setting: float | np.ndarray) -> float | np.ndarray:
         """Closed-loop gain magnitude at the potentiometer setting (``theta`` or ``k``).

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from ._diode import _pos
+from .._validate import positive
 
 __all__ = ["ScaledPatch", "scale_patch"]
 
@@ -148,19 +148,19 @@ def scale_patch(
         raise ValueError(f"x_max must hold {n} values (one per state), got {x_max.size}")
     if np.any(~(x_max > 0)) or np.any(~np.isfinite(x_max)):
         raise ValueError("x_max must hold finite values > 0")
-    u_max = _pos("u_max", u_max)
-    beta = _pos("time_scale", time_scale)
-    V = _pos("machine_volts", machine_volts)
+    u_max = positive("u_max", u_max)
+    beta = positive("time_scale", time_scale)
+    V = positive("machine_volts", machine_volts)
     gains_arr = np.sort(np.asarray(gains, dtype=float))
     if gains_arr.size == 0 or np.any(~(gains_arr > 0)):
         raise ValueError("gains must hold values > 0")
     if y_max is None:
         y_max = float(np.sum(np.abs(C) * x_max))
-    y_max = _pos("y_max", y_max)
+    y_max = positive("y_max", y_max)
     s = V / x_max
     su = V / u_max
     sy = V / y_max
-    rc = _pos("integrator_rc", integrator_rc)
+    rc = positive("integrator_rc", integrator_rc)
     coef = rc * np.hstack([(s[:, None] / s[None, :]) * A / beta, (s[:, None] / su) * B / beta])
     pots = np.zeros_like(coef)
     gmat = np.zeros_like(coef)

@@ -34,10 +34,11 @@ import numpy as np
 
 from .._elements import HysteresisLimiter, Linear, Saturation
 from .._hardware_loop import LatchedCurve, StaticCurve, simulate_circuit
+from .._validate import positive
 from ..data import load_table, quoted
 from ..hardware._amp import OpAmp, computer_plant
 from ..hardware._diode import FeedbackLimiter
-from ..hardware._imperfections import _check_pos, _k2w, _metric_dict, _step
+from ..hardware._imperfections import _k2w, _metric_dict, _step
 from ..hardware._relay import RegenerativeComparator
 
 __all__ = ["HOPKINS_IMPERFECTIONS", "hopkins_sensitivity"]
@@ -128,9 +129,9 @@ def hopkins_sensitivity(
     Hopkins 1964, Tables 1-12, Figs. 5-7; Ito 1965, Table 1 and Section 2.3.2.
     """
 
-    volts_per_unit = _check_pos("volts_per_unit", volts_per_unit)
-    t_end = _check_pos("t_end", t_end)
-    time_scale = _check_pos("time_scale", time_scale)
+    volts_per_unit = positive("volts_per_unit", volts_per_unit)
+    t_end = positive("t_end", t_end)
+    time_scale = positive("time_scale", time_scale)
     amp = _k2w() if amp is None else amp
     level = quoted("h64.saturation_level")
     drops = {

@@ -17,9 +17,10 @@ import numpy as np
 from .._elements import Relay, Saturation
 from .._hardware_loop import ComparatorElement, StaticCurve, simulate_circuit
 from .._simulate import simulate
+from .._validate import positive
 from ..hardware._amp import OpAmp, computer_plant
 from ..hardware._diode import DiodeLimiter
-from ..hardware._imperfections import _check_pos, _k2w, lumped_lag
+from ..hardware._imperfections import _k2w, lumped_lag
 from ..hardware._relay import OnOffDeadZone, RegenerativeComparator
 
 __all__ = ["ITO_IMPERFECTIONS", "ITO_LOOP_NOISE_GAINS", "ItoCase", "ito_cases", "ito_sensitivity"]
@@ -154,9 +155,9 @@ def ito_sensitivity(
     Ito 1965, Sections 2.1, 2.3, 3.2-3.6, Fig. 51.
     """
 
-    time_scale = _check_pos("time_scale", time_scale)
-    volts_per_unit = _check_pos("volts_per_unit", volts_per_unit)
-    t_end = _check_pos("t_end", t_end)
+    time_scale = positive("time_scale", time_scale)
+    volts_per_unit = positive("volts_per_unit", volts_per_unit)
+    t_end = positive("t_end", t_end)
     if not (abs(float(zener_mismatch)) < 1.0):
         raise ValueError(f"zener_mismatch must lie in (-1, 1), got {zener_mismatch!r}")
     amp = _k2w() if amp is None else amp
