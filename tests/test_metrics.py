@@ -7,17 +7,25 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq, fsolve
 
+import nlservo._simulate as simulate_module
 from nlservo import (
+    ChainedResponse,
     HysteresisLimiter,
     Linear,
     Relay,
+    ResponseBase,
+    ResponseLike,
     Saturation,
     dropout_for_overshoot,
     phase_plane,
     reciprocal_velocity,
     simulate,
+    time_optimal,
     traversal_time,
 )
+from nlservo._lti import AffineFlow
+from nlservo._segment_form import TaylorForm, closed_form
+from nlservo.hardware import CircuitResponse
 
 
 def hopkins(zeta):
@@ -139,9 +147,7 @@ def test_phase_plane_marks_and_eq10():
 # ------------------------------------------------ closed-form segments and the response protocol
 def _taylor_only(monkeypatch):
     """Force the generic path: Taylor flow and grid search on every segment."""
-    import nlservo._simulate as sim
-
-    monkeypatch.setattr(sim, "closed_form", lambda *args: None)
+    monkeypatch.setattr(simulate_module, "closed_form", lambda *args: None)
 
 
 @pytest.mark.parametrize(
@@ -158,9 +164,6 @@ def _taylor_only(monkeypatch):
     ],
 )
 def test_closed_form_reproduces_the_taylor_flow(M, b):
-    from nlservo._lti import AffineFlow
-    from nlservo._segment_form import TaylorForm, closed_form
-
     flow = AffineFlow(M, b)
     c, x0, span = np.array([1.0, 0.0]), np.array([0.3, -0.2]), 12.0
     form = closed_form(flow, 1.0, c, x0, span)
@@ -257,8 +260,6 @@ def test_no_overshoot_has_no_peak_time():
 
 
 def test_every_response_class_has_the_protocol():
-    from nlservo import ChainedResponse, ResponseBase, ResponseLike, time_optimal
-
     resp = simulate(hopkins(0.8), Saturation(0.5), r=1.0, t_end=20.0)
     chain = ChainedResponse([resp], [0.0], 1.0)
     opt = time_optimal(hopkins(1.0), 0.5, 1.0)
@@ -266,6 +267,4 @@ def test_every_response_class_has_the_protocol():
         assert isinstance(obj, ResponseLike) and isinstance(obj, ResponseBase)
         np.testing.assert_array_equal(obj.extrema(), obj.crossings_of_rate(0.0))
     assert chain.metrics() == resp.metrics()
-    from nlservo.hardware import CircuitResponse
-
     assert issubclass(CircuitResponse, ResponseBase)
