@@ -40,6 +40,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ._validate import finite as _finite
+from ._validate import one_of
 from ._validate import positive as _positive
 
 __all__ = [
@@ -53,12 +54,6 @@ __all__ = [
 _CENTERS = ("start", "midpoint", "chord")
 
 Acceleration = Callable[[float, float], float]
-
-
-def _check_center(center: str) -> str:
-    if center not in _CENTERS:
-        raise ValueError(f"center must be one of {list(_CENTERS)}, got {center!r}")
-    return center
 
 
 def pell_center(accel: Acceleration, e: float, edot: float) -> float:
@@ -134,7 +129,7 @@ def pell_step(
     >>> round(e1, 12) + 0.0, round(v1, 12)
     (0.0, -1.0)
     """
-    _check_center(center)
+    one_of("center", center, _CENTERS)
     dtheta = _finite("dtheta", dtheta)
     xc = pell_center(accel, e, edot)
     if center == "midpoint":
@@ -269,7 +264,7 @@ def pell_trajectory(
     >>> round(float(tr.t[-1]), 2), round(float(tr.e[-1]), 3)   # exact: pi / 0.6 = 5.24, -0.015
     (5.09, -0.025)
     """
-    _check_center(center)
+    one_of("center", center, _CENTERS)
     e0 = _finite("e0", e0)
     edot0 = _finite("edot0", edot0)
     step = _positive("step", step)

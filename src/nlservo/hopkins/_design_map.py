@@ -18,7 +18,7 @@ from .._metrics import StepMetrics
 from .._simulate import simulate
 from .._validate import positive as _positive
 from ._fig3 import phase_plane_construction
-from ._servo import _zeta, hopkins_plant
+from ._servo import hopkins_plant
 
 __all__ = ["DesignMap", "design_map", "ServoDesign", "design_for_servo"]
 
@@ -304,7 +304,7 @@ def design_for_servo(
     (0.598, 0.375)
     """
     omega0 = _positive("omega0", omega0)
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     saturation = _positive("saturation", saturation)
     step = _positive("step", step)
     overshoot = _positive("overshoot", overshoot)

@@ -22,7 +22,7 @@ from .._validate import finite as _finite
 from .._validate import positive as _positive
 from ..report import html_table
 from ._graphical import graphical_error
-from ._servo import _zeta, hopkins_elements, hopkins_plant
+from ._servo import hopkins_elements, hopkins_plant
 
 __all__ = [
     "graphical_bounds",
@@ -437,7 +437,7 @@ def fit_dropout(
     >>> round(d, 4), rms < 1e-6
     (0.2, True)
     """
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     e0 = _positive("e0", e0)
     level = _positive("level", level)
     T = np.asarray(times, dtype=float).reshape(-1)

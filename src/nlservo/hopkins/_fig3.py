@@ -19,7 +19,6 @@ from scipy.optimize import brentq
 
 from .._lti import AffineFlow
 from .._validate import positive as _positive
-from ._servo import _zeta
 from ._trajectories import _cross2, _lin_flow, _root_in, _sat_flow, _time_to_level, _TwoWayFlow
 
 __all__ = ["PhasePoint", "Fig3Construction", "phase_plane_construction"]
@@ -243,7 +242,7 @@ def phase_plane_construction(
     >>> round(fig3.dropout, 4), round(fig3.a.edot, 4)
     (0.1494, -0.3033)
     """
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     level = _positive("level", level)
     e0 = _positive("e0", e0)
     overshoot = _positive("overshoot", overshoot)

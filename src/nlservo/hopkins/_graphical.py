@@ -17,7 +17,7 @@ from .._pell import pell_trajectory
 from .._simulate import Response, simulate
 from .._validate import positive as _positive
 from ._pell_servo import pell_response, servo_acceleration
-from ._servo import _zeta, hopkins_plant
+from ._servo import hopkins_plant
 from ._trajectories import _root_in
 
 __all__ = ["graphical_error", "graphical_b_to_overshoot", "pell_rule_rms"]
@@ -74,7 +74,7 @@ def graphical_error(
     >>> bool(0.02 < err.max() < 0.08)
     True
     """
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     e0 = _positive("e0", e0)
     times = np.asarray(times, dtype=float).reshape(-1)
     if times.size == 0 or np.any(times < 0) or not np.all(np.isfinite(times)):
@@ -135,7 +135,7 @@ def graphical_b_to_overshoot(
     >>> round(graphical_b_to_overshoot(0.8, center="chord"), 2)     # exact 4.21
     4.18
     """
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     if zeta >= 1.0:
         raise ValueError(f"zeta must lie in (0, 1) (trajectory 3 must overshoot), got {zeta!r}")
     level = _positive("level", level)
@@ -206,7 +206,7 @@ def pell_rule_rms(
     >>> min(r, key=r.get)
     'chord'
     """
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     e0 = _positive("e0", e0)
     T = np.asarray(times, dtype=float).reshape(-1)
     v = np.asarray(values, dtype=float).reshape(-1)

@@ -16,8 +16,9 @@ from scipy.optimize import brentq
 
 from .._elements import Element
 from .._lti import AffineFlow
-from .._pell import PellTrajectory, _check_center, pell_step, pell_trajectory
+from .._pell import _CENTERS, PellTrajectory, pell_step, pell_trajectory
 from .._validate import finite as _finite
+from .._validate import one_of
 from .._validate import positive as _positive
 
 __all__ = [
@@ -248,7 +249,7 @@ def pell_response(
     >>> float(round(tr.at(2.0)[0][0], 3))             # exact 0.562; Hopkins Table 1: 0.58
     0.575
     """
-    _check_center(center)
+    one_of("center", center, _CENTERS)
     zeta = _finite("zeta", zeta)
     if zeta < 0:
         raise ValueError(f"zeta must be a finite number >= 0, got {zeta!r}")

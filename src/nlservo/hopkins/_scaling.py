@@ -18,7 +18,6 @@ import numpy as np
 from .._lti import AffineFlow
 from .._validate import positive as _positive
 from ._fig3 import PhasePoint
-from ._servo import _zeta
 from ._trajectories import _cross2, _lin_flow, _root_in, _sat_flow, _time_to_level, _TwoWayFlow
 
 __all__ = ["ScalingConstruction", "scaling_construction"]
@@ -142,7 +141,7 @@ def scaling_construction(
     >>> [round(x, 3) for x in (sc.point.edot, sc.point.t, sc.ray_point.t, sc.ratio, sc.time_shift)]
     [-0.286, 1.531, 0.938, 0.68, 0.593]
     """
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     e0 = _positive("e0", e0)
     level = _positive("level", level)
     e_ref = _positive("e_ref", e_ref)

@@ -23,13 +23,6 @@ __all__ = ["hopkins_plant", "hopkins_elements", "hopkins_responses", "linear_ove
 SYSTEMS = ("uncompensated", "compensated", "linear")
 
 
-def _zeta(zeta: float) -> float:
-    zeta = _finite("zeta", zeta)
-    if zeta <= 0:
-        raise ValueError(f"zeta must be a finite number > 0, got {zeta!r}")
-    return zeta
-
-
 def hopkins_plant(zeta: float) -> control.TransferFunction:
     """Hopkins' normalised motor and load, ``C/V = 1 / (s (s + 2 zeta))`` (Eq. 2, omega0 = 1).
 
@@ -52,7 +45,7 @@ def hopkins_plant(zeta: float) -> control.TransferFunction:
     >>> G.den[0][0].tolist()
     [1.0, 1.6, 0.0]
     """
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     return control.tf([1.0], [1.0, 2.0 * zeta, 0.0])
 
 
@@ -121,7 +114,7 @@ def hopkins_responses(
     >>> round(float(resp["compensated"].events[0].time), 3)     # dropout instant
     3.374
     """
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     e0 = _positive("e0", e0)
     t_end = _positive("t_end", t_end)
     plant = hopkins_plant(zeta)
@@ -147,7 +140,7 @@ def linear_overshoot(zeta: float, e0: float = 1.0) -> float:
     >>> linear_overshoot(1.0)
     0.0
     """
-    zeta = _zeta(zeta)
+    zeta = _positive("zeta", zeta)
     e0 = _finite("e0", e0)
     if zeta >= 1.0:
         return 0.0
