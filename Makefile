@@ -5,18 +5,24 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-# Offline, non-interactive plotting everywhere.
+# Headless plotting for scripts, benchmarks and tests. The notebooks' kernels get the inline
+# backend instead (tools/execute_book.py sets it, and so does NB_ENV below), so figures show.
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 # Small dense matrices: multithreaded BLAS only adds contention on the 2-core machines.
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 
-.PHONY: help install book test lint bench clean
+BUILD  := book/_build
+# What every notebook kernel sees, also when the book build itself executes one.
+NB_ENV := MPLBACKEND=module://matplotlib_inline.backend_inline NLSERVO_CLAIMS_DIR=$(CURDIR)/$(BUILD)/claims
+
+.PHONY: help install book test check-book lint bench clean
 
 help:
-	@echo "make book   build the executed HTML book into book/_build/html"
-	@echo "make test   unit, property and doctests, and every notebook executed (nbval)"
+	@echo "make book        execute the notebooks (cached) and build the HTML book into book/_build/html"
+	@echo "make test        unit, property and doctests, the browser check's self-test, every notebook executed"
+	@echo "make check-book  open every page of the built book in headless Chromium and check it"
 	@echo "make install | lint | bench | clean"
 
 $(STAMP): pyproject.toml constraints.txt
@@ -28,18 +34,29 @@ $(STAMP): pyproject.toml constraints.txt
 
 install: $(STAMP)
 
+# Notebooks first: tools/execute_book.py executes each notebook whose code, src/, data/ or
+# constraints.txt changed (two at a time, the claims page after the chapters) into
+# book/_build/.jupyter_cache, then the build reads that cache (execute_notebooks: cache).
+# The HTML and doctrees are rebuilt from scratch each time, so every warning is reported.
 # -W: warnings are errors; -n: nitpicky cross-references; --keep-going: report them all.
-# _config.yml forces re-execution of every notebook and raises on a cell error.
 book: $(STAMP)
-	rm -rf book/_build
-	$(BIN)/jupyter-book build book --warningiserror --nitpick --keep-going
+	$(BIN)/python tools/execute_book.py
+	$(BIN)/python tools/execute_book.py --write-config $(BUILD)/_config.yml >/dev/null
+	rm -rf $(BUILD)/html $(BUILD)/.doctrees $(BUILD)/jupyter_execute
+	$(NB_ENV) $(BIN)/jupyter-book build book --config $(BUILD)/_config.yml --warningiserror --nitpick --keep-going
 
+# Unit, property and doctests on two workers; tests/test_notebooks.py executes every notebook
+# (into the same cache, so a following `make book` executes nothing).
 test: $(STAMP)
-	$(BIN)/python -m pytest --nbval-lax --nbval-cell-timeout=600 -p no:cacheprovider -n auto --dist loadfile
+	$(BIN)/python -m pytest -p no:cacheprovider -n 2 --dist loadfile
+
+# Needs a built book (make book) and Debian's chromium (apt-get install -y chromium).
+check-book: $(STAMP)
+	$(BIN)/python tools/check_book.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests benchmarks book
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks book tools
+	$(BIN)/ruff format --check src tests benchmarks tools
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py

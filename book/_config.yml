@@ -7,7 +7,11 @@ only_build_toc_files: true
 exclude_patterns: [_build, "**.ipynb_checkpoints", ".hypothesis"]
 
 execute:
-  # Every notebook is re-executed at every build: a change in src/ can never leave stale output.
+  # A direct `jupyter-book build` re-executes every notebook (force). `make book` builds with
+  # `execute_notebooks: cache` instead (tools/execute_book.py writes that variant of this file):
+  # tools/execute_book.py first executes every notebook once, two at a time, into
+  # _build/.jupyter_cache, keyed on each notebook's code and wiped whenever src/, data/ or
+  # constraints.txt change, so the build reads outputs that are never stale.
   execute_notebooks: force
   timeout: 600
   allow_errors: false
@@ -21,6 +25,8 @@ parse:
   myst_enable_extensions: [amsmath, dollarmath, colon_fence, deflist, substitution]
 
 html:
+  # book/_static/*.css (nlservo.css: tables, wide content, math) is registered automatically.
+  favicon: "_static/favicon.svg"
   use_issues_button: false
   use_repository_button: false
   use_edit_page_button: false
@@ -46,6 +52,27 @@ sphinx:
     - sphinx.ext.autosummary
     - numpydoc
   config:
+    # Jupyter Book's default extensions without sphinx_thebe (thebe is off; its script declared
+    # THEBE_JS_URL twice, a console error on every page). This list replaces the defaults, so an
+    # extension added under extra_extensions must be added here too.
+    extensions:
+      - sphinx_togglebutton
+      - sphinx_copybutton
+      - myst_nb
+      - jupyter_book
+      - sphinx_comments
+      - sphinx_external_toc
+      - sphinx.ext.intersphinx
+      - sphinx_design
+      - sphinx_book_theme
+      - sphinx-mathjax-offline
+      - sphinxcontrib.bibtex
+      - sphinx.ext.autodoc
+      - sphinx.ext.autosummary
+      - numpydoc
+    # The theme's colour mode on a first visit (unset, its script logs "invalid theme mode").
+    html_context:
+      default_mode: light
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
     nb_execution_timeout: 600
@@ -74,6 +101,7 @@ sphinx:
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_theme_options:
       navigation_with_keys: false
-      use_download_button: false
+      # .ipynb / source / print-to-PDF links: files of the book itself, so they work offline.
+      use_download_button: true
       use_fullscreen_button: false
       launch_buttons: {}
