@@ -192,6 +192,18 @@ def test_closed_form_turning_points_are_the_damped_half_periods():
     assert turns.size == int(20.0 / (math.pi / wd))
 
 
+def test_late_turning_points_keep_their_digits():
+    # A well damped loop: by t = 13 the rate has decayed to ~1e-8 of its start, where the
+    # Taylor flow's absolute rounding would move its zeros by ~1e-8 (the former grid search
+    # did); the closed form's stay at k pi / omega.
+    a1, a0, k, r = 2.87047, 2.64192, 1.38107, -1.12324
+    plant = control.tf([k], [1, a1, a0])
+    w = math.sqrt(a0 + k - a1 * a1 / 4)
+    turns = simulate(plant, Linear(), r=r, t_end=15).extrema()
+    assert turns.size == 6
+    np.testing.assert_allclose(turns, np.arange(1, 7) * math.pi / w, rtol=1e-14)
+
+
 def test_critically_damped_metrics_match_the_closed_form():
     # zeta = 1: e(t) = (1 + t) exp(-t) (a double pole): delay and rise from it by brentq.
     m = simulate(hopkins(1.0), Linear(), r=1.0, t_end=30.0).metrics(band=0.05)
