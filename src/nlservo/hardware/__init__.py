@@ -16,14 +16,16 @@ in :mod:`nlservo.hopkins` and :mod:`nlservo.ito`.
 * ``_noise``: :class:`NoiseGenerator`, :class:`NarrowBandpass`, :func:`line_spectrum`
   (Ito 2.5);
 * ``_scaling``: :func:`scale_patch`, :class:`ScaledPatch`;
-* ``nlservo._hardware_loop``: :func:`simulate_circuit` and its elements (moves here once its
-  response interface is settled);
+* ``_loop``: :func:`simulate_circuit` and its elements (the non-piecewise-linear route);
 * ``_imperfections``: :func:`lumped_lag`, :func:`max_shifts`.
 """
 
 from __future__ import annotations
 
-from .._hardware_loop import (
+from ._amp import Integrator, OpAmp, Summer, computer_plant, rescale_time
+from ._diode import DeadZoneLimiter, Diode, DiodeLimiter, FeedbackLimiter
+from ._imperfections import lumped_lag, max_shifts
+from ._loop import (
     CircuitOscillation,
     CircuitResponse,
     ComparatorElement,
@@ -31,9 +33,6 @@ from .._hardware_loop import (
     StaticCurve,
     simulate_circuit,
 )
-from ._amp import Integrator, OpAmp, Summer, computer_plant, rescale_time
-from ._diode import DeadZoneLimiter, Diode, DiodeLimiter, FeedbackLimiter
-from ._imperfections import lumped_lag, max_shifts
 from ._noise import NarrowBandpass, NoiseGenerator, line_spectrum
 from ._relay import (
     DeadZoneBacklash,

@@ -41,17 +41,6 @@ __all__ = ["Diode", "DiodeLimiter", "DeadZoneLimiter", "FeedbackLimiter"]
 _K_OVER_Q = 1.380649e-23 / 1.602176634e-19  # V/K
 
 
-# Only nlservo._hardware_loop still uses this; every other check is in nlservo._validate.
-def _pos(name: str, value: float, *, allow_zero: bool = False, allow_inf: bool = False) -> float:
-    value = float(value)
-    ok = (value >= 0.0) if allow_zero else (value > 0.0)
-    if not ok or math.isnan(value) or (math.isinf(value) and not allow_inf):
-        lo = "[0" if allow_zero else "(0"
-        hi = "inf]" if allow_inf else "inf)"
-        raise ValueError(f"{name} must lie in {lo}, {hi}, got {value!r}")
-    return value
-
-
 @dataclass(frozen=True)
 class Diode:
     """Junction diode: the exponential law with emission coefficient and series resistance.

@@ -33,12 +33,12 @@ import control
 import numpy as np
 
 from .._elements import HysteresisLimiter, Linear, Saturation
-from .._hardware_loop import LatchedCurve, StaticCurve, simulate_circuit
 from .._validate import positive
 from ..data import load_table, quoted
 from ..hardware._amp import OpAmp, computer_plant
 from ..hardware._diode import FeedbackLimiter
 from ..hardware._imperfections import _k2w, _metric_dict, _step
+from ..hardware._loop import LatchedCurve, StaticCurve, simulate_circuit
 from ..hardware._relay import RegenerativeComparator
 
 __all__ = ["HOPKINS_IMPERFECTIONS", "hopkins_sensitivity"]

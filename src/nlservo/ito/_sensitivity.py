@@ -15,12 +15,12 @@ import control
 import numpy as np
 
 from .._elements import Relay, Saturation
-from .._hardware_loop import ComparatorElement, StaticCurve, simulate_circuit
 from .._simulate import simulate
 from .._validate import positive
 from ..hardware._amp import OpAmp, computer_plant
 from ..hardware._diode import DiodeLimiter
 from ..hardware._imperfections import _k2w, lumped_lag
+from ..hardware._loop import ComparatorElement, StaticCurve, simulate_circuit
 from ..hardware._relay import OnOffDeadZone, RegenerativeComparator
 
 __all__ = ["ITO_IMPERFECTIONS", "ITO_LOOP_NOISE_GAINS", "ItoCase", "ito_cases", "ito_sensitivity"]

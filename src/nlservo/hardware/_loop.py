@@ -20,9 +20,9 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline, PchipInterpolator
 from scipy.optimize import brentq
 
-from ._metrics import ResponseBase
-from .hardware._diode import _pos
-from .hardware._relay import RegenerativeComparator
+from .._metrics import ResponseBase
+from .._validate import positive
+from ._relay import RegenerativeComparator
 
 __all__ = [
     "StaticCurve",
@@ -85,11 +85,11 @@ class StaticCurve:
         knots: np.ndarray | list[float] | None = None,
         monotone: bool = False,
     ) -> None:
-        self.x_range = _pos("x_range", x_range)
+        self.x_range = positive("x_range", x_range)
         if int(n) < 101:
             raise ValueError(f"n must be >= 101, got {n!r}")
-        self.scale_in = _pos("scale_in", scale_in)
-        self.scale_out = _pos("scale_out", scale_out)
+        self.scale_in = positive("scale_in", scale_in)
+        self.scale_out = positive("scale_out", scale_out)
         x = np.linspace(-self.x_range, self.x_range, int(n))
         if knots is not None:
             k = np.asarray(knots, dtype=float).reshape(-1)
@@ -154,11 +154,11 @@ class LatchedCurve:
         self, curve: StaticCurve, level: float, dropout: float, hold: float | None = None
     ) -> None:
         self.curve = curve
-        self.level = _pos("level", level)
+        self.level = positive("level", level)
         if not (0.0 < float(dropout) < self.level):
             raise ValueError(f"dropout must lie in (0, level) = (0, {self.level}), got {dropout!r}")
         self.dropout = float(dropout)
-        self.hold = 2.0 * self.level if hold is None else _pos("hold", hold)
+        self.hold = 2.0 * self.level if hold is None else positive("hold", hold)
 
     def initial(self, e0: float) -> tuple[list[float], int]:
         return [], (1 if e0 > self.level else (-1 if e0 < -self.level else 0))
@@ -203,8 +203,8 @@ class ComparatorElement:
         self, comparator: RegenerativeComparator, volts_per_unit: float, time_scale: float
     ) -> None:
         self.comparator = comparator
-        self.v = _pos("volts_per_unit", volts_per_unit)
-        self.beta = _pos("time_scale", time_scale)
+        self.v = positive("volts_per_unit", volts_per_unit)
+        self.beta = positive("time_scale", time_scale)
 
     def initial(self, e0: float) -> tuple[list[float], int]:
         c = self.comparator
@@ -439,7 +439,7 @@ def simulate_circuit(
         raise ValueError("plant must be SISO")
     if np.any(np.asarray(ss.D) != 0):
         raise ValueError("plant must be strictly proper")
-    t_end = _pos("t_end", t_end)
+    t_end = positive("t_end", t_end)
     r = float(r)
     n = A.shape[0]
     x = np.zeros(n) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
