@@ -30,6 +30,11 @@ from ._elements import (  # noqa: E402
 )
 
 __all__ += ["Branch", "Element", "HysteresisLimiter", "Linear", "Relay", "Saturation", "Transition"]
+# elements a user draws: any piecewise-linear characteristic, a hysteresis of two, backlash
+from ._backlash import Backlash  # noqa: E402
+from ._piecewise import Hysteresis, PiecewiseLinear, traced_describing_function  # noqa: E402
+
+__all__ += ["Backlash", "Hysteresis", "PiecewiseLinear", "traced_describing_function"]
 # simulate
 from ._simulate import (  # noqa: E402
     ChatteringError,
@@ -227,7 +232,6 @@ from ._random_input import (  # noqa: E402
     OutputDensity,
     RandomLoopResult,
     SampledLoop,
-    SettlingComparison,
     branch_probability,
     brown_nilsson_i3,
     error_spectrum,
@@ -240,13 +244,18 @@ from ._random_input import (  # noqa: E402
     operating_point,
     output_density,
     rms_error,
-    settling_comparison,
     simulate_random_loop,
     simulate_sampled_loop,
     zeta_least_error,
 )
 from ._random_process import GaussianSpectrum  # noqa: E402
-from .hopkins import CellCheck, KeqTableCheck, check_keq_tables  # noqa: E402
+from .hopkins import (  # noqa: E402
+    CellCheck,
+    KeqTableCheck,
+    SettlingComparison,
+    check_keq_tables,
+    settling_comparison,
+)
 
 __all__ += [
     "EQ30",

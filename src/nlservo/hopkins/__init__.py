@@ -24,6 +24,7 @@ and which never imports it.
 * ``_design_map``: the design over ``(zeta, e0)`` and for a real servo: :func:`design_map`,
   :func:`design_for_servo`;
 * ``_keq_tables``: Tables 13-21 (K_eq, Section V) cell by cell: :func:`check_keq_tables`;
+* ``_settling``: the step-response side of V.C: :func:`settling_comparison`;
 * ``_sensitivity``: his results against the analog computer's imperfections:
   :func:`hopkins_sensitivity`.
 """
@@ -63,6 +64,7 @@ from ._pell_servo import (
 from ._scaling import ScalingConstruction, scaling_construction
 from ._sensitivity import HOPKINS_IMPERFECTIONS, hopkins_sensitivity
 from ._servo import hopkins_elements, hopkins_plant, hopkins_responses, linear_overshoot
+from ._settling import SettlingComparison, settling_comparison
 
 __all__ = [
     # the normalised servo
@@ -111,6 +113,9 @@ __all__ = [
     "CellCheck",
     "KeqTableCheck",
     "check_keq_tables",
+    # the step-response side of V.C
+    "SettlingComparison",
+    "settling_comparison",
     # sensitivity
     "HOPKINS_IMPERFECTIONS",
     "hopkins_sensitivity",
