@@ -280,3 +280,18 @@ def test_every_response_class_has_the_protocol():
         np.testing.assert_array_equal(obj.extrema(), obj.crossings_of_rate(0.0))
     assert chain.metrics() == resp.metrics()
     assert issubclass(CircuitResponse, ResponseBase)
+
+
+@pytest.mark.parametrize("e0", [1.0, 0.8])
+def test_a_peak_on_the_band_edge_stays_within(e0):
+    # The exact dropout for an overshoot equal to the band puts the peak on the band edge;
+    # computed, it lies a rounding error to either side: the servo has settled before it.
+    plant = hopkins(1.0)
+    d = dropout_for_overshoot(plant, 0.5, e0, 0.05)
+    resp = simulate(plant, HysteresisLimiter(0.5, d), r=e0, t_end=25.0)
+    m = resp.metrics(0.05)
+    assert m.overshoot == pytest.approx(0.05, abs=1e-12)
+    assert m.settling_time == m.first_entry_time < m.peak_time
+    # a real excursion past the band still counts: a band just below the peak
+    m2 = resp.metrics(0.05 - 1e-9)
+    assert m2.settling_time > m2.peak_time

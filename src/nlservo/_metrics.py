@@ -35,7 +35,8 @@ class StepMetrics:
     rise_time : float
         Time from 10 % to 90 % of the total change (first crossings).
     settling_time : float
-        Time after which ``|e - e_final| <= band`` for good (absolute units).
+        Time after which ``|e - e_final| <= band`` for good (absolute units; a peak on the
+        band edge, beyond it only by rounding, 1e-12 of the step, stays within).
     first_entry_time : float
         First time ``|e - e_final| <= band`` (Hopkins' "shortest time required for the system
         error to be reduced to a magnitude of 0.05 units" read literally).
@@ -63,6 +64,28 @@ class StepMetrics:
 def _first(times: np.ndarray, after: float = -math.inf) -> float | None:
     later = times[times > after]
     return float(later[0]) if later.size else None
+
+
+def _without_grazes(
+    response: ResponseLike, boundary: np.ndarray, e_final: float, band: float, tol: float
+) -> np.ndarray:
+    """The band crossings without the last excursions that leave the band only by rounding.
+
+    A design that puts the peak exactly on the band edge (the dropout for an overshoot equal
+    to the band) has ``|e - e_final| = band`` there, which is within the band; computed, the
+    peak lies a rounding error to either side. An exit and re-entry around a peak beyond the
+    band by at most ``tol`` is that touch, not a departure.
+    """
+    out = list(boundary)
+    while len(out) >= 2:
+        turns = response.extrema(after=out[-2], before=out[-1])
+        if not turns.size:
+            break
+        peak = max(abs(float(response.e_at(float(t))) - e_final) for t in turns)
+        if peak - band > tol:
+            break
+        del out[-2:]
+    return np.array(out)
 
 
 def step_metrics(response: ResponseLike, band: float = 0.05) -> StepMetrics:
@@ -138,6 +161,7 @@ def step_metrics(response: ResponseLike, band: float = 0.05) -> StepMetrics:
             f"{response.t_end} (|e - e_final| = {abs(e_end - e_final):.3g}); increase t_end"
         )
     inside_at_start = abs(change) <= band
+    boundary = _without_grazes(response, boundary, e_final, band, 1e-12 * max(1.0, abs(change)))
     settling = float(boundary[-1]) if boundary.size else 0.0
     if inside_at_start:
         first_entry = 0.0
