@@ -88,18 +88,14 @@ from ._quasi_optimal import (  # noqa: E402
     DecelerationTrajectory,
     DropoutScan,
     EquivalentSecondOrder,
-    GapMap,
     OneReversal,
-    SettlingGap,
     approximate_deceleration,
     best_dropout,
     curve_distance,
     dropout_scan,
     equivalent_damping,
     one_reversal,
-    optimality_gap_map,
     phase_curve,
-    settling_gap,
     velocity_limit,
 )
 
@@ -251,10 +247,14 @@ from ._random_input import (  # noqa: E402
 from ._random_process import GaussianSpectrum  # noqa: E402
 from .hopkins import (  # noqa: E402
     CellCheck,
+    GapMap,
     KeqTableCheck,
     SettlingComparison,
+    SettlingGap,
     check_keq_tables,
+    optimality_gap_map,
     settling_comparison,
+    settling_gap,
 )
 
 __all__ += [

@@ -24,6 +24,8 @@ and which never imports it.
 * ``_design_map``: the design over ``(zeta, e0)`` and for a real servo: :func:`design_map`,
   :func:`design_for_servo`;
 * ``_keq_tables``: Tables 13-21 (K_eq, Section V) cell by cell: :func:`check_keq_tables`;
+* ``_optimality``: settling against the time-optimal servo (Section III):
+  :func:`settling_gap`, :func:`optimality_gap_map`;
 * ``_settling``: the step-response side of V.C: :func:`settling_comparison`;
 * ``_sensitivity``: his results against the analog computer's imperfections:
   :func:`hopkins_sensitivity`.
@@ -54,6 +56,7 @@ from ._metrics_tables import (
     percent_consistency,
     reading_tolerance,
 )
+from ._optimality import GapMap, SettlingGap, optimality_gap_map, settling_gap
 from ._pell_servo import (
     PellConvergence,
     ServoAcceleration,
@@ -113,6 +116,11 @@ __all__ = [
     "CellCheck",
     "KeqTableCheck",
     "check_keq_tables",
+    # against the time-optimal servo (III)
+    "SettlingGap",
+    "settling_gap",
+    "GapMap",
+    "optimality_gap_map",
     # the step-response side of V.C
     "SettlingComparison",
     "settling_comparison",
