@@ -8,3 +8,9 @@ from hypothesis import settings
 
 settings.register_profile("nlservo", derandomize=True, database=None, print_blob=True)
 settings.load_profile("nlservo")
+
+
+def pytest_collection_modifyitems(items):
+    # The notebooks (tests/test_notebooks.py) are the longest file: under `make test`'s
+    # `-n 2 --dist loadfile` one worker starts them first while the other takes the rest.
+    items.sort(key=lambda item: "test_notebooks.py" not in item.nodeid)
