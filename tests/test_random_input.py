@@ -30,20 +30,15 @@ from nlservo import (
     Relay,
     Saturation,
     branch_probability,
-    brown_nilsson_i3,
-    error_spectrum,
     keq,
     keq_monte_carlo,
     keq_terms,
-    least_error_operating_point,
-    operating_point,
     output_density,
-    rms_error,
     simulate_random_loop,
     simulate_sampled_loop,
-    zeta_least_error,
 )
-from nlservo._random_input import _branch_table, _position
+from nlservo._random_loop import _branch_table, _position
+from nlservo.hopkins import rms_error
 
 S1, S2 = 0.12, 0.5
 HL = HysteresisLimiter(S2, S1)
@@ -359,122 +354,6 @@ def test_spectrum_validation():
         EQ30.sample(1, 0.1)
     # the first-order process is exact at any step
     assert EQ30.sample(10, 5.0).shape == (10,)
-
-
-# --------------------------------------------------------------------------------------------
-# Eqs. 29-38
-# --------------------------------------------------------------------------------------------
-def test_rms_error_eq35_against_h2_norm_and_quadrature():
-    for z in (0.1, 0.5, 1.0, 1.3, 4.0):
-        for k in (0.0, 0.2, 0.6, 1.0, 3.0):
-            closed = rms_error(k, z)
-            bn = rms_error(k, z, method="brown_nilsson")
-            quad = rms_error(k, z, method="quadrature")
-            assert bn == pytest.approx(closed, rel=1e-12)
-            assert quad == pytest.approx(closed, rel=1e-8)
-            if k > 0:  # Eq. 30 is |1/(1 + j w)|^2: sigma_E is the H2 norm of (E/R)/(s + 1)
-                h = control.tf([1, 2 * z, 0], [1, 2 * z, k]) * control.tf([1], [1, 1])
-                assert control.norm(h, 2) == pytest.approx(closed, rel=1e-9)
-            # Eq. 35 as printed
-            printed = (k + 2 * z * (1 + 2 * z)) / (4 * z * (1 + 2 * z + k))
-            assert closed**2 == pytest.approx(printed, rel=1e-14)
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    k=st.floats(0.0, 5.0),
-    z=st.floats(0.05, 10.0),
-    w=st.floats(0.2, 5.0),
-    s=st.floats(0.1, 3.0),
-)
-def test_rms_error_general_first_order_input(k, z, w, s):
-    sp = GaussianSpectrum("first_order", w, s)
-    closed = rms_error(k, z, input=sp)
-    assert rms_error(k, z, input=sp, method="brown_nilsson") == pytest.approx(closed, rel=1e-10)
-    if k > 1e-3:  # (python-control's norm is unreliable for a nearly marginal loop)
-        g = math.sqrt(2 * s * s * w)
-        h = control.tf([1, 2 * z, 0], [1, 2 * z, k]) * control.tf([g], [1, w])
-        assert control.norm(h, 2) == pytest.approx(closed, rel=1e-7)
-    # sigma_E^2 ~ (K + 2 zeta w + 4 zeta^2) / (K + w^2 + 2 zeta w): it falls with K exactly when
-    # 2 zeta > w (Hopkins' zeta > 0.5 at w = 1), and does not depend on K at 2 zeta = w
-    d = rms_error(k + 0.1, z, input=sp) - rms_error(k, z, input=sp)
-    if abs(w * w - 4 * z * z) > 1e-6:
-        assert np.sign(d) == np.sign(w * w - 4 * z * z)
-    assert rms_error(k, w / 2, input=sp) == pytest.approx(s, rel=1e-12)
-
-
-def test_rms_error_special_values():
-    assert rms_error(0.0, 0.9) == pytest.approx(math.sqrt(0.5), rel=1e-14)
-    assert rms_error(0.7, math.inf) == pytest.approx(math.sqrt(0.5), rel=1e-14)
-    for k in (0.1, 1.0, 5.0):  # zeta = 0.5: sigma_E does not depend on K (vertical line)
-        assert rms_error(k, 0.5) == pytest.approx(math.sqrt(0.5), rel=1e-14)
-    with pytest.raises(ValueError, match="zeta"):
-        rms_error(1.0, 0.0)
-    with pytest.raises(ValueError, match="keq"):
-        rms_error(-0.1, 1.0)
-    with pytest.raises(ValueError, match="method"):
-        rms_error(1.0, 1.0, method="table")
-    with pytest.raises(ValueError, match="first_order"):
-        rms_error(1.0, 1.0, input=GaussianSpectrum("gaussian"))
-    # a second-order input by quadrature against the H2 norm
-    sp = GaussianSpectrum("second_order", 1.0, 1.0)
-    h = control.tf([1, 2.0, 0], [1, 2.0, 0.6]) * control.tf([2.0], [1, 2, 1])
-    assert rms_error(0.6, 1.0, input=sp, method="quadrature") == pytest.approx(
-        control.norm(h, 2), rel=1e-7
-    )
-
-
-def test_error_spectrum_integrates_to_eq35():
-    val, _ = scipy.integrate.quad(lambda w: float(error_spectrum(w, 0.6, 1.3)), -np.inf, np.inf)
-    assert math.sqrt(val / (2 * math.pi)) == pytest.approx(rms_error(0.6, 1.3), rel=1e-9)
-
-
-def test_brown_nilsson_validation():
-    with pytest.raises(ValueError, match="coefficients"):
-        brown_nilsson_i3((1, 2, 3), (1, 2, 3))
-    with pytest.raises(ValueError, match="diverges"):
-        brown_nilsson_i3((-1j, -2, 1j, 0), (1j, 1j, 1))
-
-
-@settings(max_examples=40, deadline=None)
-@given(k=st.floats(0.01, 5.0), w=st.floats(0.2, 5.0))
-def test_zeta_least_error_closed_form_against_minimisation(k, w):
-    sp = GaussianSpectrum("first_order", w, 1.0)
-    res = scipy.optimize.minimize_scalar(
-        lambda z: rms_error(k, z, input=sp),
-        bounds=(0.01, 50.0),
-        method="bounded",
-        options={"xatol": 1e-10},
-    )
-    assert zeta_least_error(k, input=sp) == pytest.approx(res.x, rel=1e-5)
-
-
-def test_zeta_least_error_eq38():
-    assert zeta_least_error(0.6) == pytest.approx(0.5 + 0.5 * math.sqrt(2.6), rel=1e-15)
-    assert round(zeta_least_error(nlservo.data.quoted("h64.keq_operating")), 1) == (
-        nlservo.data.quoted("h64.zeta_least_error")
-    )
-    with pytest.raises(ValueError, match="keq"):
-        zeta_least_error(0.0)
-
-
-def test_operating_point():
-    for el in (HL, SAT):
-        for z in (0.1, 0.3, 0.8, 1.3, 3.0, math.inf):
-            op = operating_point(el, z)
-            assert op.sigma_e == pytest.approx(rms_error(keq(el, op.sigma_e), z), rel=1e-11)
-            assert op.keq == pytest.approx(keq(el, op.sigma_e), rel=1e-13)
-        assert operating_point(el, 0.5).sigma_e == pytest.approx(math.sqrt(0.5), rel=1e-10)
-    # the compensator (larger K_eq) lowers the error for zeta > 0.5 and raises it below
-    for z in (0.7, 1.3, 3.0):
-        assert operating_point(HL, z).sigma_e < operating_point(SAT, z).sigma_e
-    for z in (0.1, 0.3):
-        assert operating_point(HL, z).sigma_e > operating_point(SAT, z).sigma_e
-    best = least_error_operating_point(HL)
-    assert 1.0 < best.zeta < 1.6
-    assert zeta_least_error(best.keq) == pytest.approx(best.zeta, rel=0.02)
-    with pytest.raises(ValueError, match="zeta"):
-        operating_point(HL, -1.0)
 
 
 # --------------------------------------------------------------------------------------------

@@ -139,7 +139,6 @@ from ._pell import (  # noqa: E402
 __all__ += ["PellTrajectory", "mean_velocity_times", "pell_center", "pell_step", "pell_trajectory"]
 # Thesis and hardware subpackages. Their names are also re-exported flat below, for the
 # chapters that still import them from nlservo; they will be dropped from the flat namespace.
-# (hopkins is imported before _random_input, which still imports two of its constructions.)
 from . import hardware, hopkins, ito  # noqa: E402
 from .hopkins import (  # noqa: E402
     CellComparison,
@@ -219,42 +218,41 @@ __all__ += [
     "servo_acceleration",
 ]
 # random_input
-from ._random_input import (  # noqa: E402
+from ._keq import (  # noqa: E402
     EQ30,
-    HistogramCheck,
-    KeqEstimate,
     KeqTerms,
-    OperatingPoint,
-    OutputDensity,
-    RandomLoopResult,
-    SampledLoop,
     branch_probability,
-    brown_nilsson_i3,
-    error_spectrum,
     held_fraction,
     keq,
-    keq_monte_carlo,
     keq_terms,
-    least_error_operating_point,
+)
+from ._keq_monte_carlo import KeqEstimate, keq_monte_carlo  # noqa: E402
+from ._output_density import HistogramCheck, OutputDensity, output_density  # noqa: E402
+from ._random_loop import (  # noqa: E402
+    RandomLoopResult,
+    SampledLoop,
     loop_difference,
-    operating_point,
-    output_density,
-    rms_error,
     simulate_random_loop,
     simulate_sampled_loop,
-    zeta_least_error,
 )
 from ._random_process import GaussianSpectrum  # noqa: E402
+from ._spectral import brown_nilsson_i3  # noqa: E402
 from .hopkins import (  # noqa: E402
     CellCheck,
     GapMap,
     KeqTableCheck,
+    OperatingPoint,
     SettlingComparison,
     SettlingGap,
     check_keq_tables,
+    error_spectrum,
+    least_error_operating_point,
+    operating_point,
     optimality_gap_map,
+    rms_error,
     settling_comparison,
     settling_gap,
+    zeta_least_error,
 )
 
 __all__ += [

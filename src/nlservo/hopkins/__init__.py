@@ -23,6 +23,8 @@ and which never imports it.
   :func:`pell_rule_rms`, :func:`pell_response`, :func:`pell_convergence`;
 * ``_design_map``: the design over ``(zeta, e0)`` and for a real servo: :func:`design_map`,
   :func:`design_for_servo`;
+* ``_eq35``: the quasi-linear loop of Fig. 41 with a random input (Eqs. 29-38):
+  :func:`rms_error`, :func:`zeta_least_error`, :func:`operating_point`;
 * ``_keq_tables``: Tables 13-21 (K_eq, Section V) cell by cell: :func:`check_keq_tables`;
 * ``_optimality``: settling against the time-optimal servo (Section III):
   :func:`settling_gap`, :func:`optimality_gap_map`;
@@ -34,6 +36,14 @@ and which never imports it.
 from __future__ import annotations
 
 from ._design_map import DesignMap, ServoDesign, design_for_servo, design_map
+from ._eq35 import (
+    OperatingPoint,
+    error_spectrum,
+    least_error_operating_point,
+    operating_point,
+    rms_error,
+    zeta_least_error,
+)
 from ._error_tables import (
     CellComparison,
     SeriesSummary,
@@ -112,6 +122,13 @@ __all__ = [
     "design_map",
     "ServoDesign",
     "design_for_servo",
+    # the quasi-linear loop with a random input (V.C, Eqs. 29-38)
+    "error_spectrum",
+    "rms_error",
+    "zeta_least_error",
+    "OperatingPoint",
+    "operating_point",
+    "least_error_operating_point",
     # Tables 13-21
     "CellCheck",
     "KeqTableCheck",

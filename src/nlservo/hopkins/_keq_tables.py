@@ -23,9 +23,10 @@ from dataclasses import dataclass
 import scipy.special
 
 from .._elements import HysteresisLimiter
-from .._random_input import KeqTerms, rms_error
+from .._keq import KeqTerms
 from ..data import half_unit
 from ..report import html_table
+from ._eq35 import rms_error
 
 __all__ = ["CellCheck", "KeqTableCheck", "check_keq_tables"]
 

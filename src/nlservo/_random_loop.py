@@ -1,0 +1,648 @@
+"""The sampled closed loop with a random input: the quasi-linear analysis checked by simulation.
+
+:func:`simulate_sampled_loop` runs a loop with a nonlinear element, driven by a seeded Gaussian
+process, on a fine grid (exact discretisation of the plant); :func:`simulate_random_loop`
+estimates the loop's rms error and K_eq with their standard errors; :func:`loop_difference`
+compares two element choices on the same input path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.integrate
+import scipy.linalg
+import scipy.optimize
+import scipy.special
+import scipy.stats
+
+from ._elements import Element, HysteresisLimiter
+from ._keq import (
+    _check_input,
+)
+from ._keq_monte_carlo import _mean_se, _ratio_se
+from ._lti import as_state_space
+from ._random_process import GaussianSpectrum, as_generator
+
+__all__ = [
+    "SampledLoop",
+    "simulate_sampled_loop",
+    "RandomLoopResult",
+    "simulate_random_loop",
+    "loop_difference",
+]
+
+
+def _branch_table(element: Element) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Next-branch table for one sample, reproducing ``Element._state_sequence_loop``.
+
+    The input line is cut at every threshold; position ``2i`` is the open interval with ``i``
+    thresholds below the input, ``2i + 1`` the threshold ``t_(i+1)`` itself. Returns
+    ``(thresholds, table[state, position], gains, offsets)``.
+    """
+    names = list(element.branches)
+    thr = sorted({tr.threshold for n in names for tr in element.transitions(n)})
+    t = np.array(thr, dtype=float)
+    if t.size:
+        inner = [(t[i] + t[i + 1]) / 2 for i in range(t.size - 1)]
+        rep = [t[0] - 1.0]
+        for i in range(t.size):
+            rep.append(t[i])
+            rep.append(inner[i] if i < t.size - 1 else t[-1] + 1.0)
+    else:
+        rep = [0.0]
+    table = np.empty((len(names), len(rep)), dtype=np.intp)
+    for s0 in range(len(names)):
+        for j, x in enumerate(rep):
+            table[s0, j] = element._state_sequence_loop(np.array([x]), s0)[0]
+    gains = np.array([element.branches[n].gain for n in names])
+    offs = np.array([element.branches[n].offset for n in names])
+    return t, table, gains, offs
+
+
+def _position(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    return np.searchsorted(t, e, side="left") + np.searchsorted(t, e, side="right")
+
+
+def _discretise(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold transition ``x+ = Phi x + Gamma u`` over ``dt``."""
+    n = A.shape[0]
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n] = A
+    aug[:n, n] = B
+    E = scipy.linalg.expm(aug * dt)
+    return E[:n, :n], E[:n, n]
+
+
+@dataclass(frozen=True)
+class SampledLoop:
+    """One run of the sampled loop: samples at ``t_k = k dt``.
+
+    Attributes
+    ----------
+    t, r, e, u, c : ndarray
+        Time, input, error ``e = r - c``, element output (held over ``[t_k, t_k + dt)``) and
+        plant output, at the sample instants.
+    branch : ndarray of str
+        Branch of the element after each sample.
+    """
+
+    t: np.ndarray
+    r: np.ndarray
+    e: np.ndarray
+    u: np.ndarray
+    c: np.ndarray
+    branch: np.ndarray
+
+
+def _check_dt(dt: float, A: np.ndarray, B: np.ndarray, C: np.ndarray, wc: float) -> float:
+    dt = float(dt)
+    if not math.isfinite(dt) or dt <= 0:
+        raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
+    rate = max(
+        wc,
+        float(np.max(np.abs(np.linalg.eigvals(A)))),
+        float(np.max(np.abs(np.linalg.eigvals(A - np.outer(B, C))))),
+    )
+    if dt * rate > 0.1:
+        raise ValueError(
+            f"dt must be <= 0.1 / {rate:.4g} = {0.1 / rate:.4g} (the fastest rate of the plant, "
+            f"the unit-gain loop and the input), got {dt!r}"
+        )
+    return dt
+
+
+def simulate_sampled_loop(
+    plant: object,
+    element: Element,
+    r: np.ndarray,
+    dt: float,
+    *,
+    x0: np.ndarray | None = None,
+    branch0: str | None = None,
+) -> SampledLoop:
+    """The loop ``e = r - c``, ``u = N(e)``, ``c = G u`` sampled every ``dt``.
+
+    At each instant ``t_k`` the error ``e_k = r_k - C x_k`` is formed, the stateful element
+    gives ``u_k``, and ``u_k`` is held until ``t_(k+1)``; the plant moves over the step by its
+    exact zero-order-hold transition (matrix exponential). The only approximation is the
+    hold of ``u`` (and switching only at the samples): first order in ``dt`` for a smooth
+    input; for an input that is not differentiable (first-order spectrum) the branch timing of
+    a hysteresis element converges more slowly. Check by halving ``dt``.
+
+    Parameters
+    ----------
+    plant : control.TransferFunction or control.StateSpace
+        Strictly proper SISO continuous-time plant.
+    element : Element
+    r : array_like
+        Input samples ``r(t_k)``.
+    dt : float
+        Step (> 0, at most a tenth of the fastest time constant).
+    x0 : array_like, optional
+        Initial plant state (default rest).
+    branch0 : str, optional
+        Initial branch (default: ``element.initial_branch(e_0)``).
+
+    Returns
+    -------
+    SampledLoop
+
+    References
+    ----------
+    Hopkins 1964, Fig. 41 (the loop of Section V.C).
+
+    Examples
+    --------
+    >>> from nlservo import Saturation
+    >>> import control
+    >>> run = simulate_sampled_loop(control.tf([1], [1, 2, 0]), Saturation(0.5),
+    ...                             np.ones(4001), 0.005)
+    >>> abs(float(run.e[-1])) < 1e-4           # a unit step has settled by t = 20
+    True
+    """
+    ss = as_state_space(plant)
+    rr = np.asarray(r, dtype=float).reshape(-1)
+    if rr.size == 0 or not np.all(np.isfinite(rr)):
+        raise ValueError("r must be a non-empty array of finite values")
+    dt = _check_dt(dt, ss.A, ss.B, ss.C, 0.0)
+    Phi, Gam = _discretise(ss.A, ss.B, dt)
+    t_thr, table, gains, offs = _branch_table(element)
+    names = list(element.branches)
+    x = np.zeros(ss.order) if x0 is None else np.asarray(x0, dtype=float).reshape(-1)
+    if x.shape != (ss.order,):
+        raise ValueError(f"x0 must have {ss.order} entries, got {x.size}")
+    n = rr.size
+    e = np.empty(n)
+    u = np.empty(n)
+    c = np.empty(n)
+    code = np.empty(n, dtype=np.intp)
+    e0 = rr[0] - ss.C @ x
+    if branch0 is None:
+        s = names.index(element.initial_branch(float(e0)))
+    else:
+        element.check_branch(branch0, float(e0))
+        s = names.index(branch0)
+    for k in range(n):
+        c[k] = ss.C @ x
+        e[k] = rr[k] - c[k]
+        s = int(table[s, _position(t_thr, np.array([e[k]]))[0]])
+        code[k] = s
+        u[k] = gains[s] * e[k] + offs[s]
+        x = Phi @ x + Gam * u[k]
+    return SampledLoop(
+        t=dt * np.arange(n), r=rr, e=e, u=u, c=c, branch=np.array(names, dtype=object)[code]
+    )
+
+
+class _MarkovInput:
+    """Exact sampling, step by step, of first- and second-order Gaussian inputs (many chains)."""
+
+    def __init__(self, sp: GaussianSpectrum, dt: float, k: int, rng: np.random.Generator):
+        self.rng, self.k = rng, k
+        wc, s = sp.bandwidth, sp.sigma
+        if sp.kind == "first_order":
+            Ac = np.array([[-wc]])
+            G = np.array([s * math.sqrt(2 * wc)])
+        else:  # second order: q' = -wc q + g w, r' = -wc r + wc q, g^2 = 4 sigma^2 wc
+            Ac = np.array([[-wc, 0.0], [wc, -wc]])
+            G = np.array([2 * s * math.sqrt(wc), 0.0])
+        P = scipy.linalg.solve_continuous_lyapunov(Ac, -np.outer(G, G))
+        F = scipy.linalg.expm(Ac * dt)
+        Qd = P - F @ P @ F.T
+        self.F = F
+        self.Lq = _psd_sqrt(Qd)
+        self.state = rng.standard_normal((k, Ac.shape[0])) @ _psd_sqrt(P).T
+
+    def next(self) -> np.ndarray:
+        r = self.state[:, -1].copy()
+        w = self.rng.standard_normal((self.k, self.F.shape[0]))
+        self.state = self.state @ self.F.T + w @ self.Lq.T
+        return r
+
+
+def _psd_sqrt(M: np.ndarray) -> np.ndarray:
+    vals, vecs = np.linalg.eigh(0.5 * (M + M.T))
+    return vecs * np.sqrt(np.clip(vals, 0.0, None))
+
+
+@dataclass(frozen=True)
+class RandomLoopResult:
+    """Statistics of the sampled loop of Fig. 41 driven by a stationary Gaussian input.
+
+    Attributes
+    ----------
+    sigma_e, sigma_e_se : float
+        rms error at the step ``dt`` and its standard error (independent realisations).
+    ci95 : tuple of float
+        95 % confidence interval of ``sigma_e`` (Student t).
+    sigma_e_coarse : float or None
+        rms error on the same input paths with the step ``2 dt`` (if ``halving``).
+    halving_difference, halving_difference_se : float or None
+        ``sigma_e_coarse - sigma_e`` and its (paired) standard error: the discretisation error
+        of the ``dt`` run is about ``difference / (2^p - 1)`` for a method of order ``p``.
+    sigma_u : float
+        rms element output.
+    keq_measured, keq_measured_se : float
+        ``sigma_u / sigma_e``, the equivalent gain the element shows in the loop.
+    excess_kurtosis, excess_kurtosis_se : float
+        Of the error samples (0 for a Gaussian error, the assumption of V.B.3).
+    branch_fractions : dict of str to float
+    band_fraction : float or None
+        Compensated limiter: held fraction of the samples with ``S1 < |e| < S2``.
+    dt, duration, burn_in : float
+    n_chains : int
+    input : GaussianSpectrum
+    t, e_path, r_path : ndarray
+        The first realisation (after the burn-in), for plotting.
+    chain_mean_square, chain_mean_square_coarse : ndarray
+        Mean square error of each realisation (step ``dt`` and ``2 dt``), for paired
+        comparisons (:func:`loop_difference`).
+    chain_input_mean_square : ndarray
+        Mean square of the input samples of each realisation (a control variate: its
+        expectation is ``input.sigma**2`` exactly).
+    """
+
+    sigma_e: float
+    sigma_e_se: float
+    ci95: tuple[float, float]
+    sigma_e_coarse: float | None
+    halving_difference: float | None
+    halving_difference_se: float | None
+    sigma_u: float
+    keq_measured: float
+    keq_measured_se: float
+    excess_kurtosis: float
+    excess_kurtosis_se: float
+    branch_fractions: dict[str, float]
+    band_fraction: float | None
+    dt: float
+    duration: float
+    burn_in: float
+    n_chains: int
+    input: GaussianSpectrum
+    t: np.ndarray
+    e_path: np.ndarray
+    r_path: np.ndarray
+    chain_mean_square: np.ndarray
+    chain_mean_square_coarse: np.ndarray | None
+    chain_input_mean_square: np.ndarray
+
+    def estimate(
+        self, *, extrapolate: bool = False, control_variate: bool = False
+    ) -> tuple[float, float]:
+        """The rms error with its standard error, optionally refined.
+
+        Parameters
+        ----------
+        extrapolate : bool
+            First-order extrapolation to ``dt -> 0`` per realisation,
+            ``2 <e^2>_dt - <e^2>_2dt`` (needs ``halving``).
+        control_variate : bool
+            Remove the part of the error's fluctuation explained by the fluctuation of the
+            input's own mean square about its known expectation ``sigma_R^2`` (regression
+            control variate over the realisations).
+
+        Returns
+        -------
+        (float, float)
+            ``sigma_e`` and its standard error.
+        """
+        y = self.chain_mean_square
+        if extrapolate:
+            if self.chain_mean_square_coarse is None:
+                raise ValueError("extrapolate needs a run made with halving=True")
+            y = 2 * y - self.chain_mean_square_coarse
+        if control_variate:
+            x = self.chain_input_mean_square - self.input.sigma**2
+            beta = float(np.cov(y, x)[0, 1] / np.var(x, ddof=1))
+            y = y - beta * x
+        m = float(np.mean(y))
+        if m <= 0:
+            raise ValueError("the refined mean square is not positive: the run is too short")
+        sig = math.sqrt(m)
+        se = float(np.std(y, ddof=2 if control_variate else 1) / math.sqrt(y.size)) / (2 * sig)
+        return sig, se
+
+    @property
+    def sigma_e_extrapolated(self) -> float:
+        """First-order (Richardson) extrapolation to ``dt -> 0`` from the steps ``dt``, ``2 dt``.
+
+        ``sqrt(2 <e^2>_dt - <e^2>_2dt)``; raises ``ValueError`` without ``halving``.
+        """
+        if self.chain_mean_square_coarse is None:
+            raise ValueError("sigma_e_extrapolated needs a run made with halving=True")
+        return math.sqrt(2 * self.chain_mean_square.mean() - self.chain_mean_square_coarse.mean())
+
+
+def loop_difference(
+    a: RandomLoopResult, b: RandomLoopResult, *, extrapolate: bool = False
+) -> tuple[float, float]:
+    """Paired difference ``a.sigma_e - b.sigma_e`` of two runs on the same input paths.
+
+    Two runs of :func:`simulate_random_loop` with the same seed, input, step and length see the
+    same input realisations; the difference of their rms errors is then far more precise than
+    either (common random numbers).
+
+    Parameters
+    ----------
+    a, b : RandomLoopResult
+    extrapolate : bool
+        Difference of the step-extrapolated values (:attr:`RandomLoopResult.sigma_e_extrapolated`;
+        both runs need ``halving=True``).
+
+    Returns
+    -------
+    (float, float)
+        The difference and its standard error (delta method over the realisations).
+
+    Raises
+    ------
+    ValueError
+        If the runs did not see the same input paths.
+
+    References
+    ----------
+    Hopkins 1964, Section V.C (the compensated against the uncompensated loop).
+
+    Examples
+    --------
+    >>> from nlservo import Saturation
+    >>> import control
+    >>> kw = dict(dt=0.02, duration=20.0, burn_in=5.0, n_chains=8, seed=4)
+    >>> p = control.tf([1], [1, 2.0, 0])
+    >>> d, se = loop_difference(simulate_random_loop(p, Saturation(0.5), **kw),
+    ...                         simulate_random_loop(p, Saturation(0.5), **kw))
+    >>> d, se
+    (0.0, 0.0)
+    """
+    same = (
+        a.n_chains == b.n_chains
+        and a.dt == b.dt
+        and a.duration == b.duration
+        and a.input == b.input
+        and np.array_equal(a.r_path, b.r_path)
+    )
+    if not same:
+        raise ValueError(
+            "a and b must be runs on the same input paths (same seed, input, dt, duration, "
+            "burn_in and n_chains)"
+        )
+    ma, mb = a.chain_mean_square, b.chain_mean_square
+    sa, sb = a.sigma_e, b.sigma_e
+    if extrapolate:
+        if a.chain_mean_square_coarse is None or b.chain_mean_square_coarse is None:
+            raise ValueError("extrapolate needs runs made with halving=True")
+        ma = 2 * ma - a.chain_mean_square_coarse
+        mb = 2 * mb - b.chain_mean_square_coarse
+        sa, sb = a.sigma_e_extrapolated, b.sigma_e_extrapolated
+    d = sa - sb
+    g = ma / (2 * sa) - mb / (2 * sb)
+    return float(d), float(np.std(g, ddof=1) / math.sqrt(g.size))
+
+
+def _excess_kurtosis(acc: _Accumulator) -> tuple[float, np.ndarray]:
+    """Pooled and per-chain excess kurtosis from the raw power sums (central moments)."""
+
+    def central(e1: np.ndarray, e2: np.ndarray, e3: np.ndarray, e4: np.ndarray, n: float):
+        mu, r2, r3, r4 = e1 / n, e2 / n, e3 / n, e4 / n
+        m2 = r2 - mu**2
+        m4 = r4 - 4 * mu * r3 + 6 * mu**2 * r2 - 3 * mu**4
+        return m4 / m2**2 - 3.0
+
+    k = acc.e1.size
+    pooled = central(acc.e1.sum(), acc.e2.sum(), acc.e3.sum(), acc.e4.sum(), acc.n * k)
+    return float(pooled), central(acc.e1, acc.e2, acc.e3, acc.e4, acc.n)
+
+
+class _Accumulator:
+    """Per-chain running sums of e^2, e^4, u^2, branch counts, band counts."""
+
+    def __init__(self, k: int, nb: int) -> None:
+        self.n = 0
+        self.e1 = np.zeros(k)
+        self.e2 = np.zeros(k)
+        self.e3 = np.zeros(k)
+        self.e4 = np.zeros(k)
+        self.u2 = np.zeros(k)
+        self.r2 = np.zeros(k)
+        self.cnt = np.zeros((k, nb))
+        self.band_n = np.zeros(k)
+        self.band_h = np.zeros(k)
+
+    def add(
+        self,
+        e: np.ndarray,
+        u: np.ndarray,
+        code: np.ndarray,
+        band: tuple | None,
+        r: np.ndarray | None = None,
+    ) -> None:
+        self.n += e.shape[0]
+        if r is not None:
+            self.r2 += (r * r).sum(axis=0)
+        self.e1 += e.sum(axis=0)
+        e2 = e * e
+        self.e2 += e2.sum(axis=0)
+        self.e3 += (e2 * e).sum(axis=0)
+        self.e4 += (e2 * e2).sum(axis=0)
+        self.u2 += (u * u).sum(axis=0)
+        for b in range(self.cnt.shape[1]):
+            self.cnt[:, b] += np.count_nonzero(code == b, axis=0)
+        if band is not None:
+            s1, s2, lin = band
+            a = np.abs(e)
+            inb = (a > s1) & (a < s2)
+            self.band_n += np.count_nonzero(inb, axis=0)
+            self.band_h += np.count_nonzero(inb & (code != lin), axis=0)
+
+
+def simulate_random_loop(
+    plant: object,
+    element: Element,
+    *,
+    input: GaussianSpectrum | None = None,  # noqa: A002
+    dt: float = 0.01,
+    duration: float = 200.0,
+    burn_in: float = 40.0,
+    n_chains: int = 100,
+    halving: bool = True,
+    seed: int | np.random.Generator = 0,
+) -> RandomLoopResult:
+    """Simulate the loop of Fig. 41 with a stationary Gaussian input and measure the rms error.
+
+    Many independent realisations run side by side (vectorised over realisations, stepped in
+    time by :func:`simulate_sampled_loop`'s scheme: exact plant transition over each step, the
+    element output held between samples). The input is sampled exactly at the instants (AR(1)
+    recursion for the first-order spectrum, the exact two-state recursion for the second-order
+    one, FFT synthesis otherwise). With ``halving`` the same input paths are also run with
+    the step ``2 dt`` (every other sample) to measure the discretisation error.
+
+    Parameters
+    ----------
+    plant : control.TransferFunction or control.StateSpace
+        Strictly proper SISO plant, e.g. ``control.tf([1], [1, 2 * zeta, 0])``.
+    element : Element
+    input : GaussianSpectrum, optional
+        Input process (default :data:`EQ30`, Hopkins' Eq. 30).
+    dt : float
+        Step (at most a tenth of the fastest time constant of plant, loop and input).
+    duration : float
+        Length of each realisation after the burn-in.
+    burn_in : float
+        Initial stretch discarded (the loop starts at rest).
+    n_chains : int
+        Independent realisations (>= 2).
+    halving : bool
+        Also run with ``2 dt`` on the same paths.
+    seed : int or numpy.random.Generator
+
+    Returns
+    -------
+    RandomLoopResult
+
+    References
+    ----------
+    Hopkins 1964, Section V.C, Fig. 41, Eqs. 29-35.
+
+    Examples
+    --------
+    >>> from nlservo import Linear
+    >>> from nlservo.hopkins import rms_error
+    >>> import control
+    >>> res = simulate_random_loop(control.tf([1], [1, 2.0, 0]), Linear(1.0), dt=0.02,
+    ...                            duration=100.0, burn_in=20.0, n_chains=20, seed=1)
+    >>> abs(res.sigma_e - rms_error(1.0, 1.0)) < 4 * res.sigma_e_se + 0.01
+    True
+    """
+    ss = as_state_space(plant)
+    sp = _check_input(input)
+    dt = _check_dt(dt, ss.A, ss.B, ss.C, sp.bandwidth)
+    if sp.kind != "first_order":
+        sp.check_step(2 * dt if halving else dt)
+    duration, burn_in = float(duration), float(burn_in)
+    if not math.isfinite(duration) or duration <= 0:
+        raise ValueError(f"duration must be a finite number > 0, got {duration!r}")
+    if not math.isfinite(burn_in) or burn_in < 0:
+        raise ValueError(f"burn_in must be a finite number >= 0, got {burn_in!r}")
+    if isinstance(n_chains, bool) or not isinstance(n_chains, int | np.integer) or n_chains < 2:
+        raise ValueError(f"n_chains must be an integer >= 2, got {n_chains!r}")
+    k = int(n_chains)
+    rng = as_generator(seed)
+    n_burn = int(round(burn_in / dt))
+    n_keep = int(round(duration / dt))
+    if halving:  # keep both grids aligned: even counts
+        n_burn += n_burn % 2
+        n_keep += n_keep % 2
+    n_tot = n_burn + n_keep
+
+    Phi, Gam = _discretise(ss.A, ss.B, dt)
+    Phi2, Gam2 = _discretise(ss.A, ss.B, 2 * dt)
+    C = ss.C
+    t_thr, table, gains, offs = _branch_table(element)
+    names = list(element.branches)
+    band = None
+    if isinstance(element, HysteresisLimiter):
+        band = (element.dropout, element.level, names.index("linear"))
+
+    if sp.kind in ("first_order", "second_order"):
+        src = _MarkovInput(sp, dt, k, rng)
+        pre = None
+    else:
+        if k * n_tot > 50_000_000:
+            raise ValueError(
+                f"n_chains * samples = {k * n_tot} is too large to pre-generate a {sp.kind} "
+                "input (limit 5e7); shorten the run or use a first/second-order spectrum"
+            )
+        pre = sp.sample(n_tot, dt, n_chains=k, seed=rng)
+
+    x = np.zeros((k, ss.order))
+    x2 = np.zeros((k, ss.order))
+    code = code2 = None
+    fine, coarse = _Accumulator(k, len(names)), _Accumulator(k, len(names))
+    block = 512
+    buf_e = np.empty((block, k))
+    buf_u = np.empty((block, k))
+    buf_c = np.empty((block, k), dtype=np.intp)
+    buf_r = np.empty((block, k))
+    cb_e = np.empty((block // 2, k))
+    cb_u = np.empty((block // 2, k))
+    cb_c = np.empty((block // 2, k), dtype=np.intp)
+    rec_e = np.empty(n_keep)
+    rec_r = np.empty(n_keep)
+    bi = cj = 0
+    for step in range(n_tot):
+        r = src.next() if pre is None else pre[:, step]
+        e = r - x @ C
+        if code is None:
+            code = np.array([names.index(element.initial_branch(float(v))) for v in e])
+        code = table[code, _position(t_thr, e)]
+        u = gains[code] * e + offs[code]
+        x = x @ Phi.T + u[:, None] * Gam
+        if halving and step % 2 == 0:
+            e2 = r - x2 @ C
+            if code2 is None:
+                code2 = np.array([names.index(element.initial_branch(float(v))) for v in e2])
+            code2 = table[code2, _position(t_thr, e2)]
+            u2 = gains[code2] * e2 + offs[code2]
+            x2 = x2 @ Phi2.T + u2[:, None] * Gam2
+        if step >= n_burn:
+            i = step - n_burn
+            rec_e[i], rec_r[i] = e[0], r[0]
+            buf_e[bi], buf_u[bi], buf_c[bi], buf_r[bi] = e, u, code, r
+            bi += 1
+            if halving and step % 2 == 0:
+                cb_e[cj], cb_u[cj], cb_c[cj] = e2, u2, code2
+                cj += 1
+            if bi == block or step == n_tot - 1:
+                fine.add(buf_e[:bi], buf_u[:bi], buf_c[:bi], band, buf_r[:bi])
+                if halving and cj:
+                    coarse.add(cb_e[:cj], cb_u[:cj], cb_c[:cj], band)
+                bi = cj = 0
+
+    ms = fine.e2 / fine.n  # per-chain mean squares
+    m_ms, se_ms = _mean_se(ms)
+    sig = math.sqrt(m_ms)
+    sig_se = se_ms / (2 * sig)
+    tq = float(scipy.stats.t.ppf(0.975, k - 1))
+    sc = dsc = dsc_se = None
+    if halving:
+        ms2 = coarse.e2 / coarse.n
+        sc = math.sqrt(ms2.mean())
+        dsc = sc - sig
+        # paired: the same paths; delta method on the per-chain difference of mean squares
+        d_ms = ms2 - ms
+        dsc_se = float(np.std(d_ms, ddof=1) / math.sqrt(k) / (2 * sig))
+    kurt, kurt_chain = _excess_kurtosis(fine)
+    kurt_se = float(np.std(kurt_chain, ddof=1) / math.sqrt(k))
+    ku, ku_se = _ratio_se(fine.u2, fine.e2)
+    return RandomLoopResult(
+        sigma_e=sig,
+        sigma_e_se=sig_se,
+        ci95=(sig - tq * sig_se, sig + tq * sig_se),
+        sigma_e_coarse=sc,
+        halving_difference=dsc,
+        halving_difference_se=dsc_se,
+        sigma_u=math.sqrt(fine.u2.sum() / (fine.n * k)),
+        keq_measured=math.sqrt(ku),
+        keq_measured_se=ku_se / (2 * math.sqrt(ku)),
+        excess_kurtosis=kurt,
+        excess_kurtosis_se=kurt_se,
+        branch_fractions={
+            n: float(v) for n, v in zip(names, fine.cnt.sum(axis=0) / (fine.n * k), strict=True)
+        },
+        band_fraction=None if band is None else float(fine.band_h.sum() / fine.band_n.sum()),
+        dt=dt,
+        duration=n_keep * dt,
+        burn_in=n_burn * dt,
+        n_chains=k,
+        input=sp,
+        t=dt * np.arange(n_keep),
+        e_path=rec_e,
+        r_path=rec_r,
+        chain_mean_square=ms,
+        chain_mean_square_coarse=(coarse.e2 / coarse.n) if halving else None,
+        chain_input_mean_square=fine.r2 / fine.n,
+    )
