@@ -18,6 +18,10 @@ __version__ = "0.1.0"
 __all__: list[str] = []
 
 # --- one block per module; each block extends __all__ ------------------------------------
+# type aliases
+from ._types import Plant  # noqa: E402
+
+__all__ += ["Plant"]
 # elements
 from ._elements import (  # noqa: E402
     Branch,

@@ -13,12 +13,13 @@ from scipy.optimize import brentq
 
 from ._elements import HysteresisLimiter
 from ._simulate import simulate
+from ._types import Plant
 
 __all__ = ["dropout_for_overshoot"]
 
 
 def dropout_for_overshoot(
-    plant: object,
+    plant: Plant,
     level: float,
     r: float,
     overshoot: float,

@@ -41,6 +41,7 @@ from ._elements import Element, Relay, Saturation
 from ._locus_series import ito_cosine_sum, ito_sine_sum
 from ._lti import StateSpaceData, as_state_space
 from ._periodic import InputSegment, periodic_ac_response
+from ._types import Plant
 
 __all__ = [
     "modified_frequency_response",
@@ -61,7 +62,7 @@ _SINGULAR_BAND = 5e-6  # |pi - (beta1 + beta2)| below which the thesis' limit (E
 
 # --------------------------------------------------------------------------------------------
 # helpers
-def ito_plant(plant: object) -> tuple[str, float, float] | None:
+def ito_plant(plant: Plant) -> tuple[str, float, float] | None:
     """Recognise Ito's two plants: ``("first", K, T)`` for K/(1+sT), ``("nmp", K, T)`` for
     K(1-sT)/(1+sT)^2, else None.
 
@@ -198,7 +199,7 @@ def _kernels_expm(
 
 
 class _Kernels:
-    def __init__(self, plant: object, T: float, method: str) -> None:
+    def __init__(self, plant: Plant, T: float, method: str) -> None:
         self.ss = as_state_space(plant)
         self.T = _positive("T", T)
         ito = ito_plant(plant)
@@ -458,7 +459,7 @@ def _series(
 
 
 def modified_frequency_response(
-    plant: object,
+    plant: Plant,
     lam: float | np.ndarray,
     beta: float | np.ndarray,
     beta2: float | np.ndarray | None = None,
@@ -809,7 +810,7 @@ def relay_first_order_frequency(
 # --------------------------------------------------------------------------------------------
 # general parametric relations (cases 2-4)
 def two_switching_relations(
-    plant: object,
+    plant: Plant,
     lam: float | np.ndarray,
     beta: float | np.ndarray,
     *,
@@ -899,7 +900,7 @@ def _first_root(f, lo: float, hi: float, num: int = 400) -> float | None:
 
 
 def dead_zone_relations(
-    plant: object,
+    plant: Plant,
     beta1: float | np.ndarray,
     beta2: float | np.ndarray,
     *,
@@ -988,7 +989,7 @@ def dead_zone_relations(
 
 
 def saturation_relations(
-    plant: object,
+    plant: Plant,
     beta: float | np.ndarray,
     *,
     slope: float = 1.0,

@@ -37,6 +37,7 @@ import scipy.special
 from ._lti import AffineFlow, StateSpaceData, as_state_space
 from ._metrics import ResponseBase
 from ._response import merge_times
+from ._types import Plant
 from ._validate import finite as _finite
 
 __all__ = [
@@ -113,7 +114,7 @@ def _real_poles(A: np.ndarray) -> np.ndarray:
     return np.sort(np.array(out))
 
 
-def _setup(plant: object, umax: float, r: float, x0: Sequence[float] | None) -> _Problem:
+def _setup(plant: Plant, umax: float, r: float, x0: Sequence[float] | None) -> _Problem:
     ss = as_state_space(plant)
     umax = _finite("umax", umax)
     if umax <= 0:
@@ -788,7 +789,7 @@ def _solve(prob: _Problem, starts) -> TimeOptimalResult | None:
 # public: open-loop minimum-time control
 # --------------------------------------------------------------------------------------------
 def time_optimal(
-    plant: object,
+    plant: Plant,
     umax: float,
     r: float,
     *,
@@ -1082,7 +1083,7 @@ def _curve(prob: _Problem, method: str = "auto") -> SwitchingCurve:
 
 
 def switching_curve(
-    plant: object,
+    plant: Plant,
     umax: float,
     e_range: tuple[float, float] = (-1.0, 1.0),
     *,
@@ -1249,7 +1250,7 @@ def _feedback_solution(prob: _Problem, method: str = "auto") -> TimeOptimalResul
 
 
 def time_optimal_feedback(
-    plant: object,
+    plant: Plant,
     umax: float,
     r: float,
     *,

@@ -34,6 +34,7 @@ from ._metrics import ResponseBase, StepMetrics, step_metrics
 from ._optimal import TimeOptimalResult
 from ._response import merge_times
 from ._simulate import Response, simulate
+from ._types import Plant
 from ._validate import finite as _finite
 from ._validate import positive as _positive
 
@@ -83,7 +84,7 @@ class EquivalentSecondOrder:
     separation: float
 
 
-def equivalent_damping(system: object) -> EquivalentSecondOrder:
+def equivalent_damping(system: Plant) -> EquivalentSecondOrder:
     """The equivalent damping ratio of a stable linear loop: that of its dominant pole pair.
 
     The two poles closest to the imaginary axis are taken as the roots of an equivalent
@@ -160,7 +161,7 @@ def equivalent_damping(system: object) -> EquivalentSecondOrder:
 # --------------------------------------------------------------------------------------------
 # the velocity-limited state and the one-reversal deceleration trajectory (IV.B)
 # --------------------------------------------------------------------------------------------
-def _velocity_state(plant: object, u: float) -> tuple[np.ndarray, float]:
+def _velocity_state(plant: Plant, u: float) -> tuple[np.ndarray, float]:
     """A state moving at constant velocity under the constant input ``u`` (type-1 plant)."""
     ss = as_state_space(plant)
     A, B, C = ss.A, ss.B, ss.C
@@ -183,7 +184,7 @@ def _velocity_state(plant: object, u: float) -> tuple[np.ndarray, float]:
     return x, float(alpha * (C @ nvec))
 
 
-def velocity_limit(plant: object, umax: float) -> float:
+def velocity_limit(plant: Plant, umax: float) -> float:
     """The velocity limit ``|c'|`` of a type-1 plant under the constant input ``umax``.
 
     For ``G(s) = G1(s) / s`` with ``G1`` stable it is ``|G1(0)| umax``.
@@ -291,7 +292,7 @@ def _first_rate_zero(flow: AffineFlow, x0: np.ndarray, C: np.ndarray, t_scale: f
 
 
 def approximate_deceleration(
-    plant: object, umax: float, *, num: int = 401
+    plant: Plant, umax: float, *, num: int = 401
 ) -> DecelerationTrajectory:
     """The one-reversal approximation of the optimal deceleration trajectory (Hopkins IV.B).
 
@@ -489,7 +490,7 @@ class OneReversal:
 
 
 def one_reversal(
-    plant: object,
+    plant: Plant,
     umax: float,
     r: float,
     *,
@@ -681,7 +682,7 @@ def curve_distance(e: np.ndarray, edot_a: np.ndarray, edot_b: np.ndarray) -> dic
 
 
 def _loop_metrics(
-    plant: object, element: Element, r: float, t_end: float | None, band: float
+    plant: Plant, element: Element, r: float, t_end: float | None, band: float
 ) -> StepMetrics:
     """``step_metrics(simulate(plant, element, r, t_end), band)``."""
     return step_metrics(simulate(plant, element, r=r, t_end=t_end), band)
@@ -701,7 +702,7 @@ class DropoutScan:
 
 
 def dropout_scan(
-    plant: object,
+    plant: Plant,
     level: float,
     r: float,
     dropouts: Sequence[float] | np.ndarray,
@@ -759,7 +760,7 @@ def dropout_scan(
 
 
 def best_dropout(
-    plant: object,
+    plant: Plant,
     level: float,
     r: float,
     overshoot: float,

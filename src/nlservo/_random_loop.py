@@ -25,6 +25,7 @@ from ._keq import (
 from ._keq_monte_carlo import _mean_se, _ratio_se
 from ._lti import as_state_space
 from ._random_process import GaussianSpectrum, as_generator
+from ._types import Plant
 
 __all__ = [
     "SampledLoop",
@@ -115,7 +116,7 @@ def _check_dt(dt: float, A: np.ndarray, B: np.ndarray, C: np.ndarray, wc: float)
 
 
 def simulate_sampled_loop(
-    plant: object,
+    plant: Plant,
     element: Element,
     r: np.ndarray,
     dt: float,
@@ -460,7 +461,7 @@ class _Accumulator:
 
 
 def simulate_random_loop(
-    plant: object,
+    plant: Plant,
     element: Element,
     *,
     input: GaussianSpectrum | None = None,  # noqa: A002

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from .._elements import Element, HysteresisLimiter, Saturation
 from .._metrics import StepMetrics
 from .._simulate import simulate
+from .._types import Plant
 from .._validate import positive as _positive
 from ._fig3 import phase_plane_construction
 from ._servo import hopkins_plant
@@ -73,7 +73,7 @@ def _ts(m: StepMetrics, settling: str) -> float:
     return m.first_entry_time if settling == "first_entry" else m.settling_time
 
 
-def _step_metrics(plant: Any, element: Element, e0: float, band: float) -> StepMetrics:
+def _step_metrics(plant: Plant, element: Element, e0: float, band: float) -> StepMetrics:
     """Hopkins' step metrics of the exact step response ``e0`` from rest."""
     return simulate(plant, element, r=e0).metrics(band)
 
