@@ -328,7 +328,7 @@ def test_mode_boundaries_and_hysteresis_against_sweeps():
 def test_bad_input_raises():
     with pytest.raises(ValueError, match="method"):
         oscillation(G_NMP, Relay(1.0), method="harmonic")
-    with pytest.raises(ValueError, match="r must be finite"):
+    with pytest.raises(ValueError, match="r must be a finite real number"):
         oscillation(G_NMP, Relay(1.0, hysteresis=0.1), r=math.nan)
     with pytest.raises(ValueError, match="r must be 0"):
         oscillation(3 * G_NMP, Saturation(1.0), r=0.1)

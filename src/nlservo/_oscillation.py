@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import control
 import numpy as np
+import scipy.linalg
 import scipy.optimize
 from scipy.optimize import brentq
 
@@ -587,8 +588,36 @@ class _Cycle:
 
 
 def _peak_and_swing(cyc: _Cycle, x0: np.ndarray, taus: np.ndarray) -> tuple[float, float]:
-    e, _, _ = cyc.waveform(x0, taus, npts=2000)
-    return float(np.max(np.abs(e))), 0.5 * float(np.max(e) - np.min(e))
+    """``(max |e|, (max e - min e) / 2)`` over the period, exact to rounding.
+
+    Each extremum of ``e`` is bracketed on a grid of each segment and refined as a root of
+    ``de/dt = -C (M x + b)`` (Brent's method to 1e-15 in time; ``e`` is flat there, so its
+    value is exact to rounding); the switching instants (segment ends) are candidates too.
+    """
+    xs, _, _ = cyc.propagate(x0, taus)
+    n, C = cyc.n, cyc.ss.C
+    hi, lo = -math.inf, math.inf
+    for k in range(cyc.m):
+        aug, M, bb = cyc.aug[k], cyc.M[k], cyc.b[k]
+
+        def state(t, aug=aug, k=k):
+            E = expm_batch(aug * t)
+            return E[:n, :n] @ xs[k] + E[:n, n]
+
+        def rate(t, M=M, bb=bb, state=state):
+            return -float(C @ (M @ state(t) + bb))
+
+        tt = np.linspace(0.0, taus[k], 400)
+        E = expm_batch(aug[None] * tt[:, None, None])
+        x = E[:, :n, :n] @ xs[k] + E[:, :n, n]
+        ed = -((x @ M.T + bb) @ C)
+        cand = [cyc.r - float(C @ xs[k]), cyc.r - float(C @ xs[k + 1])]
+        for i in np.nonzero(np.sign(ed[:-1]) * np.sign(ed[1:]) < 0)[0]:
+            t_ext = brentq(rate, tt[i], tt[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            cand.append(cyc.r - float(C @ state(t_ext)))
+        cand.extend((cyc.r - x @ C)[ed == 0.0].tolist())
+        hi, lo = max(hi, *cand), min(lo, *cand)
+    return max(abs(hi), abs(lo)), 0.5 * (hi - lo)
 
 
 def cycle_multipliers(
@@ -1076,13 +1105,7 @@ def _df(plant, ss: StateSpaceData, element: Element, r: float, T: float) -> list
         if np.linalg.norm(F([a, w])) > 1e-9:
             continue
 
-        def H(av, wv):
-            return 1 + complex(_gain_curve(ss, np.array([wv]))[0]) * element.describing_function(av)
-
-        da, dw = 1e-6 * a, 1e-6 * w
-        HA = (H(a + da, w) - H(a - da, w)) / (2 * da)
-        Hw = (H(a, w + dw) - H(a, w - dw)) / (2 * dw)
-        stable = bool(HA.real * Hw.imag - HA.imag * Hw.real > 0)
+        stable = _df_cycle_stable(ss, element, a, w)
         if isinstance(element, Saturation):
             angles = (math.acos(min(1.0, element.corner / a)),)
         elif element.has_deadzone:
@@ -1117,6 +1140,41 @@ def _df(plant, ss: StateSpaceData, element: Element, r: float, T: float) -> list
         ):
             uniq.append(o)
     return uniq
+
+
+def _rhp_count(A: np.ndarray, BC: np.ndarray, N: complex) -> int:
+    """Closed-loop poles of ``1 + N G(s)`` in the open right half-plane (eigenvalues of
+    ``A - N B C``, complex for a complex N)."""
+    lam = np.linalg.eigvals(A - N * BC)
+    scale = max(1.0, float(np.max(np.abs(lam))))
+    return int(np.sum(lam.real > 1e-10 * scale))
+
+
+def _df_cycle_stable(ss: StateSpaceData, element: Element, a: float, w: float) -> bool:
+    """Stability of the describing-function cycle at amplitude ``a``, frequency ``w``.
+
+    The loop with the element replaced by the gain ``N(A)`` is examined just below and just
+    above the intersection: the cycle is stable when increasing the amplitude takes the loop
+    from more to fewer right-half-plane closed-loop poles (a perturbation that grows the
+    amplitude meets a loop that shrinks it, and conversely). Right for any number of
+    intersections and any plant, where the local (Loeb) test reads only the crossing's sense
+    and rates every intersection of python-control's ``H_multiple`` stable. Stable means: no
+    right-half-plane pole just above the intersection and some just below.
+    """
+    A, B, C = ss.A, ss.B, ss.C
+    if ss.order > 1:  # a similarity scaling by powers of two: same spectrum, better conditioned
+        A, (sc, _) = scipy.linalg.matrix_balance(ss.A, permute=False, separate=True)
+        B, C = B / sc, C * sc
+    BC = np.outer(B, C)
+    for d in (1e-4, 1e-3, 1e-2):
+        below = _rhp_count(A, BC, element.describing_function(a * (1 - d)))
+        above = _rhp_count(A, BC, element.describing_function(a * (1 + d)))
+        if below != above:
+            # Stable: a larger amplitude meets a stable loop (it decays back), a smaller one a
+            # loop whose crossing pair is unstable (it grows back). Other right-half-plane
+            # poles above the intersection make the amplitude run on past it: unstable.
+            return above == 0
+    return False
 
 
 def _gain_curve(ss: StateSpaceData, w: np.ndarray) -> np.ndarray:
@@ -1159,6 +1217,34 @@ def _simulated_oscillation(osc, window, element, *, multipliers=None, note: str)
     )
 
 
+def _start_equilibrium(ss: StateSpaceData, element: Element, r: float, x0) -> tuple | None:
+    """``(x, kick)`` if the start ``x0`` (rest if None) is an equilibrium of its branch: ``kick``
+    is a small displacement along the most unstable mode, or None for an equilibrium without
+    an unstable mode (the loop stays there). None if the start is not an equilibrium."""
+    from ._simulate import _initial_branch, _Loop
+
+    x = np.zeros(ss.order) if x0 is None else np.asarray(x0, float).reshape(-1)
+    if x.shape != (ss.order,) or not np.all(np.isfinite(x)):
+        return None  # simulate() reports the bad x0
+    loop = _Loop(ss, element, r)
+    try:
+        branch = _initial_branch(loop, element, x, None)
+    except ValueError:
+        return None
+    flow = loop.flow(branch)
+    f = flow.derivative(x)
+    scale = np.abs(flow.M) @ np.abs(x) + np.abs(flow.b)
+    if np.any(np.abs(f) > 1e-12 * np.maximum(scale, 1e-300)) and np.any(f != 0):
+        return None
+    lam, vec = np.linalg.eig(flow.M)
+    k = int(np.argmax(lam.real))
+    if lam[k].real <= 1e-12 * max(1.0, float(np.max(np.abs(lam)))):
+        return x, None
+    v = np.real(vec[:, k]) if np.any(np.real(vec[:, k])) else np.imag(vec[:, k])
+    size = 1e-6 * max(1.0, float(np.max(np.abs(x))), abs(r))
+    return x, size * v / float(np.max(np.abs(v)))
+
+
 def _sim(plant, ss, element: Element, r: float, x0, t_end, T: float) -> Oscillation:
     from ._simulate import ChatteringError, simulate
 
@@ -1169,6 +1255,24 @@ def _sim(plant, ss, element: Element, r: float, x0, t_end, T: float) -> Oscillat
     branch0 = None
     total = 0.0
     last_err = ""
+    start_note = ""
+    eq = _start_equilibrium(ss, element, r, x_start)
+    if eq is not None:
+        x_eq, mode = eq
+        if mode is None:
+            return _none(
+                "simulation",
+                "no oscillation from this start: the loop is at a stable equilibrium "
+                f"(x0 = {np.array2string(x_eq, precision=4)}, r = {r:g}) and never moves; a "
+                "cycle, if any, needs a kick (x0)",
+            )
+        # An unstable equilibrium: the exact solution stays there for ever, every
+        # neighbouring one leaves it. Start from a small kick along the unstable mode.
+        x_start = x_eq + mode
+        start_note = (
+            f"; the start is an unstable equilibrium, so the simulation starts from it kicked "
+            f"by {float(np.max(np.abs(mode))):.1e} along its unstable mode"
+        )
     for _attempt in range(6):
         try:
             resp = simulate(plant, element, r=r, t_end=horizon, x0=x_start, branch0=branch0)
@@ -1201,7 +1305,11 @@ def _sim(plant, ss, element: Element, r: float, x0, t_end, T: float) -> Oscillat
         except (ValueError, ZeroDivisionError):  # pragma: no cover
             mu = None
         return _simulated_oscillation(
-            osc, window, element, multipliers=mu, note=f"exact simulation to t = {total:.6g}"
+            osc,
+            window,
+            element,
+            multipliers=mu,
+            note=f"exact simulation to t = {total:.6g}{start_note}",
         )
     return _none("simulation", f"no steady oscillation detected by t = {total:.6g}: {last_err}")
 

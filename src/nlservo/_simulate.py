@@ -178,6 +178,8 @@ def _first_crossing(
     restart: bool = False,
     t_start: float = 0.0,
     g_scalar: Callable[[float], tuple[float, float]] | None = None,
+    start_derivs: Sequence[tuple[float, float]] | None = None,
+    start_tol: float | None = None,
 ) -> float | None:
     """First ``tau`` in [0, tau_max] where ``s(tau)`` crosses from negative to >= 0.
 
@@ -188,6 +190,13 @@ def _first_crossing(
     returns before the next point is found through the extremum of ``s`` (a root of
     ``s_dot``): grazing contacts are not missed. ``g_scalar(tau) -> (s, s_dot)``, if given,
     is a faster evaluation at one offset for the root refinement.
+
+    ``start_derivs``, if given, are ``(s^(k)(0), scale_k)`` for k = 1, 2, ...: on the threshold
+    at the start, the first derivative that is non-zero (beyond 1e-12 of its scale) decides
+    the direction (the Taylor expansion of ``s`` at a contact of any order), not ``s_dot``
+    alone: a relay starting on its threshold on a plant of relative degree three has
+    ``s' = s'' = 0`` there. ``start_tol`` replaces the rounding tolerance that decides whether
+    ``s(0)`` is on the threshold.
     """
 
     def at(tau: float, first: int) -> tuple[float, float]:
@@ -215,10 +224,14 @@ def _first_crossing(
         s, sd, _ = g(taus)
         if first:
             first = False
-            tol = 1e-12 * max(1.0, float(np.max(np.abs(s))))
+            tol = 1e-12 * max(1.0, float(np.max(np.abs(s)))) if start_tol is None else start_tol
             on_threshold = restart or abs(s[0]) <= tol
             if on_threshold:
-                if immediate_ok and sd[0] > 1e-12 * max(1.0, float(np.max(np.abs(sd)))):
+                if start_derivs is not None:
+                    lead = next((d for d, sc in start_derivs if abs(d) > 1e-12 * sc), 0.0)
+                    if immediate_ok and lead > 0.0:
+                        return 0.0
+                elif immediate_ok and sd[0] > 1e-12 * max(1.0, float(np.max(np.abs(sd)))):
                     return 0.0
                 s = s.copy()
                 s[0] = max(s[0], 0.0)
@@ -639,6 +652,61 @@ def _error_evaluator(loop: _Loop, flow: AffineFlow, branch: str, x0: np.ndarray)
     return evaluate
 
 
+_HUGE = 1e100  # a state this large has left any physical range; beyond it products overflow
+
+
+def _error_derivatives(
+    loop: _Loop, flow: AffineFlow, branch: str, x: np.ndarray
+) -> list[tuple[float, float]]:
+    """``(e^(k)(0), scale_k)``, k = 1..n, along ``flow`` from ``x``: ``e^(k) = -c M^(k-1) f``.
+
+    ``scale_k = |c| |M|^(k-1) |f|`` bounds the rounding of ``e^(k)``. Beyond k = n the
+    derivatives are combinations of these (Cayley-Hamilton): if all n vanish, e is constant.
+    """
+    c = loop.output(branch)[1]
+    w = flow.derivative(x)
+    v = np.abs(w)
+    absM, absc = np.abs(flow.M), np.abs(c)
+    out = []
+    for _ in range(flow.n):
+        out.append((-float(c @ w), float(absc @ v)))
+        w, v = flow.M @ w, absM @ v
+    return out
+
+
+def _start_tol(loop: _Loop, branch: str, x: np.ndarray, threshold: float) -> float:
+    """Rounding level of ``e - threshold`` for a state given by the caller."""
+    e0, c = loop.output(branch)
+    return 8 * np.finfo(float).eps * (abs(e0) + float(np.abs(c) @ np.abs(x)) + abs(threshold))
+
+
+def _check_bounded(
+    loop: _Loop, flow: AffineFlow, branch: str, x0: np.ndarray, t0: float, t1: float, t_end: float
+) -> None:
+    """Raise :class:`DivergenceError` if the segment from ``x0`` at ``t0`` to ``t1`` on ``branch``
+    grows past ``_HUGE`` (or overflows): an unstable closed-loop mode that no switching stops."""
+    lam = flow.eigenvalues
+    if lam.size == 0 or float(np.max(lam.real)) <= 0.0:
+        return
+    with np.errstate(over="ignore", invalid="ignore"):
+        x1 = flow.state(x0, t1 - t0)
+    if np.all(np.isfinite(x1)) and float(np.max(np.abs(x1))) <= _HUGE:
+        return
+    mode = complex(lam[int(np.argmax(lam.real))])
+    size = max(float(np.max(np.abs(x0))), 1e-300)
+    t_huge = t0 + max(0.0, math.log(_HUGE / size)) / mode.real
+    raise DivergenceError(
+        f"the response grows without bound: from t = {t0:.6g} the loop stays on branch "
+        f"{branch!r}, whose closed loop has the unstable mode s = {mode:.6g}, and the state "
+        f"passes {_HUGE:.0e} near t = {t_huge:.6g} (the run asks for t_end = {t_end:.6g}; "
+        "the state would overflow); no switching of the element stops the growth. Shorten t_end to see the "
+        "response up to there",
+        branch=branch,
+        eigenvalue=mode,
+        time=t_huge,
+    )
+
+
 def _initial_branch(loop: _Loop, element: Element, x: np.ndarray, branch0: str | None) -> str:
     """The branch at t = 0: ``branch0`` (checked) or the element's rest branch for e(0).
 
@@ -808,6 +876,10 @@ def simulate(
             h = loop.scan_step(flow, span)
             trs = element.transitions(branch)
             error_on = _error_evaluator(loop, flow, branch, x_now)
+            derivs = _error_derivatives(loop, flow, branch, x_now)
+            # At t = 0 the state is the caller's, not a computed switching state: it is on a
+            # threshold only if e equals it to rounding (r = 1e-12 from rest is not r = 0).
+            strict = t_now == 0.0 and branch0 is None
             gs = []
             for tr in trs:
 
@@ -823,30 +895,59 @@ def simulate(
             # Search all transitions window by window (doubling), so that no branch is
             # evaluated far beyond its first switching: an unstable branch would overflow.
             w0, width = 0.0, _CHUNK * h
+            unstable = flow.n > 0 and float(np.max(flow.eigenvalues.real)) > 0.0
             while best is None and w0 < span:
+                if unstable and w0 > 0:  # no switching up to w0: has the state run away?
+                    _check_bounded(loop, flow, branch, x_now, t_now, t_now + w0, t_end)
                 w1 = min(span, w0 + width)
                 for tr, (g, g1) in zip(trs, gs, strict=True):
                     limit = w1 if best is None else best[0]
                     if limit <= w0 and w0 > 0:
                         continue
-                    tau = _first_crossing(g, limit, h, immediate_ok=True, t_start=w0, g_scalar=g1)
+                    d = float(tr.direction)
+                    with np.errstate(over="ignore", invalid="ignore"):
+                        tau = _first_crossing(
+                            g,
+                            limit,
+                            h,
+                            immediate_ok=True,
+                            t_start=w0,
+                            g_scalar=g1,
+                            start_derivs=[(d * v, sc) for v, sc in derivs],
+                            start_tol=(
+                                _start_tol(loop, branch, x_now, tr.threshold) if strict else None
+                            ),
+                        )
                     if tau is not None and (best is None or tau < best[0]):
                         best = (tau, tr)
                 w0, width = w1, 2 * width
         br = element.branches[branch]
         if best is None:
+            if span > 0:
+                _check_bounded(loop, flow, branch, x_now, t_now, t_end, t_end)
             segments.append(Segment(t_now, t_end, x_now, branch, flow, br.gain, br.offset))
             break
         tau, tr = float(best[0]), best[1]
         immediate = immediate + 1 if tau == 0.0 else 0
         if immediate > 2 * len(element.branches):
+            at_start = (
+                " The start is on the switching surface and every branch drives e back across "
+                "it at once: the ideal loop has only a Filippov solution there (from rest with "
+                "r on the threshold, the Filippov equilibrium with the output between its "
+                "levels); give x0 a kick off the surface, r off the threshold, or add "
+                "hysteresis."
+                if t_now == 0.0
+                else ""
+            )
             raise ChatteringError(
                 f"sliding mode at t = {t_now:.12g}: the element switches back and forth at once "
                 f"(e = {float(loop.e(x_now, branch)):.3g}); a relay without hysteresis on this plant "
-                "chatters infinitely fast"
+                f"chatters infinitely fast.{at_start}"
             )
         t_sw = t_now + tau
         x_sw = flow.state(x_now, tau) if tau > 0 else x_now
+        if not np.all(np.isfinite(x_sw)) or float(np.max(np.abs(x_sw))) > _HUGE:
+            _check_bounded(loop, flow, branch, x_now, t_now, t_sw, t_end)
         segments.append(Segment(t_now, t_sw, x_now, branch, flow, br.gain, br.offset))
         events.append(
             Event(
@@ -892,6 +993,17 @@ def simulate(
                     "switching surface (an element without hysteresis or dead zone on a plant "
                     "of relative degree two or more does this) and the switchings multiply "
                     "without bound; add hysteresis or a dead zone, or shorten t_end"
+                )
+            # Intervals shrinking for a long run, too short to reach t_end within the switch
+            # budget (an ideal relay on 1/(s(s + 1)) started a hair off its threshold): the
+            # loop is chattering towards its surface, not running a long steady cycle.
+            if decreasing >= 1000 and (t_end - t_sw) / tau > int(max_switches) - len(events):
+                raise ChatteringError(
+                    f"chattering near t = {t_sw:.12g}: {decreasing} successive switching "
+                    f"intervals, each shorter than the last, have shrunk from "
+                    f"{run_start_tau:.3g} to {tau:.3g}; at that rate the switchings to t_end = "
+                    f"{t_end:.6g} exceed max_switches = {max_switches}. The loop is collapsing "
+                    "onto its switching surface; add hysteresis or a dead zone, or shorten t_end"
                 )
         if ss.D != 0.0:
             _check_after_switch(loop, element, x_sw, tr, t_sw)
