@@ -5,6 +5,7 @@ import math
 import control
 import numpy as np
 import pytest
+from plants import hopkins
 from scipy.optimize import brentq, fsolve
 
 import nlservo._simulate as simulate_module
@@ -26,10 +27,6 @@ from nlservo import (
 from nlservo._lti import AffineFlow
 from nlservo._segment_form import TaylorForm, closed_form
 from nlservo.hardware import CircuitResponse
-
-
-def hopkins(zeta):
-    return control.tf([1], [1, 2 * zeta, 0])
 
 
 def e_lin(t, zeta):

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from ivp_reference import simulate_ivp
+from plants import hopkins
 from scipy.optimize import brentq
 
 from nlservo import (
@@ -19,10 +20,6 @@ from nlservo import (
     SwitchLimitError,
     simulate,
 )
-
-
-def hopkins(zeta):
-    return control.tf([1], [1, 2 * zeta, 0])
 
 
 def linear_error(t, zeta, e0):
