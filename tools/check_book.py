@@ -112,8 +112,25 @@ _PROSE_JS = r"""
 }
 """
 
+# The page is ready: every image loaded (none lazily) and MathJax's first typeset finished.
+_READY_JS = r"""
+async () => {
+  await Promise.all([...document.images].map(i => {
+    i.loading = 'eager';
+    return i.complete ? null : new Promise(r => { i.onload = i.onerror = r; setTimeout(r, 10000); });
+  }));
+  if (document.querySelector('script[src*="mathjax" i], script[src*="tex-" i]')) {
+    for (let t = 0; t < 300 && !(window.MathJax && MathJax.startup && MathJax.startup.promise); t++)
+      await new Promise(r => setTimeout(r, 100));
+    if (window.MathJax && MathJax.startup && MathJax.startup.promise) await MathJax.startup.promise;
+  }
+}
+"""
+
 _PAGE_JS = r"""
 async (opts) => {
+  // after a resize: let layout (and MathJax's reflow) settle for two frames
+  await new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)));
   const doc = document.documentElement;
   const article = document.querySelector('article.bd-article') || document.querySelector('main')
     || document.body;
@@ -184,9 +201,10 @@ async (opts) => {
   res.wideCodeCells = wideCells;
   // links, for the internal link and anchor check
   res.links = [...document.querySelectorAll('a[href]')].map(a => a.href);
+  res.prose = opts.prose ? (PROSE)() : null;
   return res;
 }
-"""
+""".replace("(PROSE)", "(" + _PROSE_JS.strip() + ")")
 
 # Raw TeX outside MathJax: a dollar sign, a TeX command, a TeX group after ^ or _, \( \[.
 _TEX = re.compile(r"\$|\\(?:[A-Za-z]{2,}|[()\[\]{},;!])|[\^_]\{")
@@ -297,13 +315,17 @@ def classify(name: str, chapters, others) -> str:
 
 
 def _snippets(texts: list[str], rx: re.Pattern, limit: int = 4) -> tuple[int, list[str]]:
+    """Number of matches, and up to ``limit`` quotes (one per text, around its first match)."""
     hits, shown = 0, []
     for t in texts:
-        for m in rx.finditer(t):
-            hits += 1
-            if len(shown) < limit:
-                a, b = max(0, m.start() - 30), min(len(t), m.end() + 30)
-                shown.append(" ".join(t[a:b].split()))
+        found = list(rx.finditer(t))
+        if not found:
+            continue
+        hits += len(found)
+        if len(shown) < limit:
+            m = found[0]
+            a, b = max(0, m.start() - 25), min(len(t), m.end() + 45)
+            shown.append(" ".join(t[a:b].split()))
     return hits, shown
 
 
@@ -347,13 +369,12 @@ def check_site(
     reports: list[PageReport] = []
     with Server(root) as server, sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS, headless=True)
-        # One context per width; every page starts with empty storage, as on a first visit.
-        contexts = {}
-        for label, (w, h) in VIEWPORTS.items():
-            contexts[label] = browser.new_context(viewport={"width": w, "height": h})
-            contexts[label].add_init_script(
-                "try { localStorage.clear(); sessionStorage.clear(); } catch (e) {}"
-            )
+        # Every page starts with empty storage, as on a reader's first visit.
+        w, h = VIEWPORTS["1280"]
+        context = browser.new_context(viewport={"width": w, "height": h})
+        context.add_init_script(
+            "try { localStorage.clear(); sessionStorage.clear(); } catch (e) {}"
+        )
         try:
             for path in pages:
                 name = path.relative_to(root).with_suffix("").as_posix()
@@ -374,13 +395,8 @@ def check_site(
                         "CHAPTERS or OTHER_PAGES of tools/check_book.py"
                     )
                 url = f"{server.origin}/{path.relative_to(root).as_posix()}"
-                for label, (w, _) in VIEWPORTS.items():
-                    shot = (
-                        screenshots / f"{name.replace('/', '_')}-{label}.png"
-                        if screenshots
-                        else None
-                    )
-                    _check_page(contexts[label], url, label, w, rep, server, root, shot)
+                shot = screenshots / name.replace("/", "_") if screenshots else None
+                _check_page(context, url, rep, server, root, shot)
                 rep.seconds = time.perf_counter() - t0
                 reports.append(rep)
                 log(format_report(rep))
@@ -389,7 +405,8 @@ def check_site(
     return reports
 
 
-def _check_page(context, url, label, width, rep: PageReport, server, root, shot=None) -> None:
+def _check_page(context, url, rep: PageReport, server, root, shot=None) -> None:
+    """Load ``url`` once at 1280 px, check it, then narrow the window to 390 px and check again."""
     outside: list[str] = []
     console: list[str] = []
     broken: list[str] = []
@@ -414,36 +431,25 @@ def _check_page(context, url, label, width, rep: PageReport, server, root, shot=
             and broken.append(f"{r.status} {r.url.replace(server.origin, '')}")
         ),
     )
-    at = f"[{label} px] "
+    results = {}
     try:
         page.goto(url, wait_until="load", timeout=60_000)
-        # Every image loads now (none lazily), and MathJax has typeset the page.
-        page.evaluate(
-            "() => Promise.all([...document.images].map(i => { i.loading = 'eager';"
-            " return i.complete ? null : new Promise(r => { i.onload = i.onerror = r;"
-            " setTimeout(r, 10000); }); }))"
-        )
-        page.wait_for_function(
-            '() => !document.querySelector(\'script[src*="mathjax" i], script[src*="tex-" i]\')'
-            " || (window.MathJax && window.MathJax.startup && window.MathJax.startup.promise)",
-            timeout=30_000,
-        )
-        page.evaluate(
-            "async () => { if (window.MathJax && MathJax.startup && MathJax.startup.promise)"
-            " await MathJax.startup.promise; }"
-        )
-        res = page.evaluate(_PAGE_JS, {})
-        prose = page.evaluate(_PROSE_JS) if label == "1280" else None
-        if shot is not None:
-            shot.parent.mkdir(parents=True, exist_ok=True)
-            tall = min(page.evaluate("document.documentElement.scrollHeight"), 8000)
-            page.screenshot(
-                path=str(shot),
-                clip={"x": 0, "y": 0, "width": width, "height": tall},
-                full_page=True,
-            )
+        page.evaluate(_READY_JS)  # images loaded, MathJax done
+        for label, (w, h) in VIEWPORTS.items():
+            if page.viewport_size != {"width": w, "height": h}:
+                page.set_viewport_size({"width": w, "height": h})
+            results[label] = page.evaluate(_PAGE_JS, {"prose": label == "1280"})
+            if shot is not None:
+                path = shot.with_name(f"{shot.name}-{label}.png")
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tall = min(page.evaluate("document.documentElement.scrollHeight"), 8000)
+                page.screenshot(
+                    path=str(path),
+                    clip={"x": 0, "y": 0, "width": w, "height": tall},
+                    full_page=True,
+                )
     except Exception as e:  # a page that does not load or times out
-        rep.failures.append(at + f"page did not load: {e}")
+        rep.failures.append(f"page did not load: {e}")
         page.close()
         return
     page.close()
@@ -451,22 +457,21 @@ def _check_page(context, url, label, width, rep: PageReport, server, root, shot=
     f = rep.failures
     if outside:
         f.append(
-            at
-            + f"{len(outside)} request(s) to other hosts (blocked): "
+            f"{len(outside)} request(s) to other hosts (blocked): "
             + ", ".join(sorted(set(outside))[:4])
         )
     if console:
-        f.append(at + f"{len(console)} console error(s): " + " | ".join(console[:4]))
+        f.append(f"{len(console)} console error(s): " + " | ".join(console[:4]))
     if broken:
-        f.append(at + "resource(s) that did not load: " + ", ".join(sorted(set(broken))[:6]))
-    if res["scrollWidth"] > res["clientWidth"] + 1:
-        f.append(
-            at + f"the page scrolls sideways ({res['scrollWidth']} px wide in a "
-            f"{res['clientWidth']} px window): " + "; ".join(res["wide"][:3])
-        )
-    if label != "1280":
-        return
-    # Content checks: once, at 1280 px.
+        f.append("resource(s) that did not load: " + ", ".join(sorted(set(broken))[:6]))
+    for label, res in results.items():
+        if res["scrollWidth"] > res["clientWidth"] + 1:
+            f.append(
+                f"[{label} px] the page scrolls sideways ({res['scrollWidth']} px wide in a "
+                f"{res['clientWidth']} px window): " + "; ".join(res["wide"][:3])
+            )
+    # Content checks, at 1280 px.
+    res = results["1280"]
     if res["brokenImages"]:
         f.append(
             f"{len(res['brokenImages'])} broken image(s): "
@@ -475,6 +480,7 @@ def _check_page(context, url, label, width, rep: PageReport, server, root, shot=
     if res["mathErrors"]:
         f.append(f"{len(res['mathErrors'])} MathJax error(s): " + " | ".join(res["mathErrors"][:3]))
     if rep.kind != "generated":
+        prose = res["prose"]
         n, shown = _snippets(prose["nodes"], _TEX)
         if n:
             f.append(f"raw TeX in prose ({n}): " + " | ".join(f"«{s}»" for s in shown))
@@ -496,12 +502,12 @@ def _check_page(context, url, label, width, rep: PageReport, server, root, shot=
     rep.code_fraction = res["codeFraction"]
     if rep.kind == "chapter" and res["codeFraction"] > CODE_BUDGET:
         f.append(
-            f"visible code is {res['codeFraction']:.0%} of the page height "
+            f"visible code is {res['codeFraction']:.0%} of the page height at 1280 px "
             f"(budget {CODE_BUDGET:.0%})"
         )
     if res["wideCodeLines"]:
         rep.notes.append(
-            f"{res['wideCodeLines']} visible code line(s) wider than their cell, "
+            f"{res['wideCodeLines']} visible code line(s) wider than their cell at 1280 px, "
             f"in {res['wideCodeCells']} cell(s)"
         )
     if res["fileAlt"]:
