@@ -15,6 +15,8 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from nlservo import (
+    COSINE_SUMS,
+    SINE_SUMS,
     Relay,
     Saturation,
     critical_function,
@@ -30,7 +32,6 @@ from nlservo import (
     saturation_relations,
     two_switching_relations,
 )
-from nlservo._locus_series import COSINE_SUMS, SINE_SUMS
 
 G_FIRST = control.tf([1.0], [1.0, 1.0])
 G_NMP = control.tf([-1.0, 1.0], [1.0, 2.0, 1.0])
