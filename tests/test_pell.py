@@ -15,8 +15,8 @@ from nlservo import (
     pell_center,
     pell_step,
     pell_trajectory,
-    servo_acceleration,
 )
+from nlservo.hopkins import servo_acceleration
 
 
 @settings(max_examples=50, deadline=None)

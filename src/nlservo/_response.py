@@ -2,7 +2,7 @@
 
 A response (:class:`nlservo.Response` of the exact simulator, the time-optimal
 :class:`nlservo.TimeOptimalResult`, a :class:`nlservo.ChainedResponse`, the circuit model's
-:class:`nlservo.CircuitResponse`) is evaluated at any instant and answers two questions exactly:
+:class:`nlservo.hardware.CircuitResponse`) is evaluated at any instant and answers two questions exactly:
 when does the error cross a level (:meth:`ResponseLike.crossings`), and where does it turn
 (:meth:`ResponseLike.extrema`). The figures of merit (:func:`nlservo.step_metrics`) are
 computed from those answers only, so they apply to every response alike.

@@ -115,7 +115,7 @@ def test_fit_time_lag_and_pell_rule_rms():
     assert fit.deviations.shape == T.shape
     with pytest.raises(ValueError, match="times"):
         fit_time_lag([1.0], [0.5], r, 1.0)
-    from nlservo import pell_response
+    from nlservo.hopkins import pell_response
 
     v = pell_response(1.0, Saturation(0.5), 1.0, 0.4, 5.6, center="start").at(T)[0]
     rr = pell_rule_rms(1.0, Saturation(0.5), 1.0, T, v)

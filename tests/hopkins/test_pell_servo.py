@@ -7,18 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nlservo import (
-    HysteresisLimiter,
-    Linear,
-    Saturation,
+from nlservo import HysteresisLimiter, Linear, Saturation, pell_trajectory, simulate
+from nlservo.hopkins import (
     ServoAcceleration,
+    hopkins_plant,
     pell_convergence,
     pell_response,
-    pell_trajectory,
     servo_acceleration,
-    simulate,
 )
-from nlservo.hopkins import hopkins_plant
 
 CENTERS = ("start", "midpoint", "chord")
 
