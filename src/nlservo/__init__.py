@@ -143,7 +143,7 @@ from ._pell import (  # noqa: E402
 __all__ += ["PellTrajectory", "mean_velocity_times", "pell_center", "pell_step", "pell_trajectory"]
 # Thesis and hardware subpackages. Their names are also re-exported flat below, for the
 # chapters that still import them from nlservo; they will be dropped from the flat namespace.
-from . import hardware, hopkins, ito  # noqa: E402
+from . import hardware, hopkins, ito, report  # noqa: E402
 from .hopkins import (  # noqa: E402
     CellComparison,
     DesignMap,
@@ -182,7 +182,7 @@ from .hopkins import (  # noqa: E402
     servo_acceleration,
 )
 
-__all__ += ["hardware", "hopkins", "ito"]
+__all__ += ["hardware", "hopkins", "ito", "report"]
 # flat thesis names, kept while the chapters import them from nlservo
 __all__ += [
     "CellComparison",
