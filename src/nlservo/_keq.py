@@ -48,6 +48,7 @@ import scipy.stats
 
 from ._elements import Element, HysteresisLimiter, Linear, Saturation
 from ._random_process import GaussianSpectrum
+from ._validate import one_of, positive_array
 
 __all__ = ["EQ30", "KeqTerms", "keq_terms", "keq", "branch_probability", "held_fraction"]
 
@@ -65,36 +66,6 @@ _BGK_BETA = float(-scipy.special.zeta(0.5) / math.sqrt(2.0 * math.pi))
 # ------------------------------------------------------------------------------------------
 # validation helpers
 # ------------------------------------------------------------------------------------------
-def _sigma_values(sigma: float | np.ndarray, name: str = "sigma") -> np.ndarray:
-    s = np.asarray(sigma, dtype=float)
-    if s.size == 0:
-        raise ValueError(f"{name} must not be empty")
-    if not np.all(np.isfinite(s)) or np.any(s <= 0.0):
-        bad = s[~(np.isfinite(s) & (s > 0))].ravel()[0]
-        raise ValueError(f"{name} must be finite and > 0, got {bad!r}")
-    return s
-
-
-def _check_split(split: str) -> str:
-    if split not in _SPLITS:
-        raise ValueError(f"split must be one of {_SPLITS}, got {split!r}")
-    return split
-
-
-def _check_keq(k: float, name: str = "keq") -> float:
-    k = float(k)
-    if not math.isfinite(k) or k < 0.0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {k!r}")
-    return k
-
-
-def _check_zeta(z: float) -> float:
-    z = float(z)
-    if math.isnan(z) or z <= 0.0:
-        raise ValueError(f"zeta must be > 0 (np.inf allowed for the limit), got {z!r}")
-    return z
-
-
 def _check_input(spectrum: GaussianSpectrum | None) -> GaussianSpectrum:
     if spectrum is None:
         return EQ30
@@ -362,7 +333,7 @@ def keq_terms(element: HysteresisLimiter, sigma: float) -> KeqTerms:
         raise ValueError(
             f"element must be a HysteresisLimiter for keq_terms, got {type(element).__name__}"
         )
-    s = float(_sigma_values(sigma))
+    s = float(positive_array("sigma", sigma))
     return KeqTerms.exact(element.dropout / s, element.level / s)
 
 
@@ -436,8 +407,8 @@ def branch_probability(
             "element must be a HysteresisLimiter for branch_probability, "
             f"got {type(element).__name__}"
         )
-    split = _check_split(split)
-    s = float(_sigma_values(sigma))
+    split = one_of("split", split, _SPLITS)
+    s = float(positive_array("sigma", sigma))
     a = np.abs(np.asarray(y, dtype=float))
     x1, x2 = element.dropout / s, element.level / s
     b1, b2 = _held_barriers(x1, x2, split, sampling_step, "branch_probability")
@@ -487,8 +458,8 @@ def held_fraction(
         raise ValueError(
             f"element must be a HysteresisLimiter for held_fraction, got {type(element).__name__}"
         )
-    split = _check_split(split)
-    s = float(_sigma_values(sigma))
+    split = one_of("split", split, _SPLITS)
+    s = float(positive_array("sigma", sigma))
     x1, x2 = element.dropout / s, element.level / s
     b1, b2 = _held_barriers(x1, x2, split, sampling_step, "held_fraction")
     if split == "hopkins":
@@ -622,8 +593,8 @@ def keq(
     >>> keq(sat, [0.25, 0.5]).round(4)
     array([0.9594, 0.7184])
     """
-    split = _check_split(split)
-    s = _sigma_values(sigma)
+    split = one_of("split", split, _SPLITS)
+    s = positive_array("sigma", sigma)
     out = np.array(
         [_keq_scalar(element, float(v), split, sampling_step) for v in s.ravel()]
     ).reshape(s.shape)

@@ -20,9 +20,9 @@ import scipy.stats
 from ._elements import Element, HysteresisLimiter
 from ._keq import (
     KeqTerms,
-    _sigma_values,
 )
 from ._random_process import SPECTRA, GaussianSpectrum, as_generator
+from ._validate import positive_array
 
 __all__ = ["KeqEstimate", "keq_monte_carlo"]
 
@@ -160,7 +160,7 @@ def keq_monte_carlo(
     >>> abs(est.keq - keq(Saturation(0.5), 1.0)) < 4 * est.keq_se
     True
     """
-    s = float(_sigma_values(sigma))
+    s = float(positive_array("sigma", sigma))
     if spectrum not in SPECTRA:
         raise ValueError(f"spectrum must be one of {SPECTRA}, got {spectrum!r}")
     sp = GaussianSpectrum(spectrum, bandwidth, s)

@@ -42,6 +42,7 @@ from ._locus_series import ito_cosine_sum, ito_sine_sum
 from ._lti import StateSpaceData, as_state_space
 from ._periodic import InputSegment, periodic_ac_response
 from ._types import Plant
+from ._validate import positive
 
 __all__ = [
     "modified_frequency_response",
@@ -122,13 +123,6 @@ def _lams(lam: object) -> np.ndarray:
     return arr
 
 
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return value
-
-
 def _freq_response(ss: StateSpaceData, w: np.ndarray) -> np.ndarray:
     """G(j w) for an array of w (any shape), from the transfer-function polynomials."""
     w = np.asarray(w, dtype=float)
@@ -201,7 +195,7 @@ def _kernels_expm(
 class _Kernels:
     def __init__(self, plant: Plant, T: float, method: str) -> None:
         self.ss = as_state_space(plant)
-        self.T = _positive("T", T)
+        self.T = positive("T", T)
         ito = ito_plant(plant)
         if method == "auto":
             method = "closed" if ito is not None else "expm"
@@ -378,7 +372,7 @@ def output_fourier_coefficients(
     if n_arr.dtype.kind not in "iu" or np.any(n_arr < 1):
         raise ValueError("n must be integers >= 1 (harmonic numbers)")
     nn = n_arr.astype(float)
-    h = _positive("h", h)
+    h = positive("h", h)
     if waveform == "relay":
         if beta2 is None:
             b = float(_angles("beta", beta, 0.0, _PI))
@@ -557,7 +551,7 @@ def modified_frequency_response(
         lam_b, beta_b, b2_b = np.broadcast_arrays(lam_a, beta_a, b2_a)
         if np.any(beta_b + b2_b > _PI * (1 + 1e-15)):
             raise ValueError("beta + beta2 must be <= pi (the two pulses must not overlap)")
-    T = _positive("T", T)
+    T = positive("T", T)
     if method == "series":
         ss = as_state_space(plant)
         A, bound = _series(ss, lam_b / T, beta_b, b2_b, waveform, nterms)
@@ -1042,7 +1036,7 @@ def saturation_relations(
     (True, True)
     """
     b = np.asarray(_angles("beta", beta, 0.0, 0.5 * _PI), float)
-    slope = _positive("slope", slope)
+    slope = positive("slope", slope)
     lo, hi = (float(v) for v in lam_range)
     if not (0 < lo < hi):
         raise ValueError("lam_range must be (lo, hi) with 0 < lo < hi")

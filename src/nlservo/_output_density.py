@@ -20,16 +20,16 @@ import scipy.stats
 from ._elements import HysteresisLimiter, Saturation
 from ._keq import (
     _Q,
+    _SPLITS,
     KeqTerms,
-    _check_split,
     _held_barriers,
     _held_probability_ou,
     _hopkins_element,
     _Phi,
     _phi,
-    _sigma_values,
 )
 from ._keq_monte_carlo import KeqEstimate
+from ._validate import one_of, positive_array
 
 __all__ = ["OutputDensity", "HistogramCheck", "output_density"]
 
@@ -328,8 +328,8 @@ def output_density(
     0.7608
     """
     el = _hopkins_element(element, "output_density")
-    split = _check_split(split)
-    s = float(_sigma_values(sigma))
+    split = one_of("split", split, _SPLITS)
+    s = float(positive_array("sigma", sigma))
     if isinstance(el, Saturation):
         q = _Q(el.corner / s)
         return OutputDensity(s, el.level, None, el.slope, split, 0.0, q)

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-__all__ = ["finite", "positive", "nonnegative", "positive_or_inf", "one_of"]
+__all__ = ["finite", "positive", "nonnegative", "positive_or_inf", "one_of", "positive_array"]
 
 
 def finite(name: str, value: object) -> float:
@@ -60,3 +60,14 @@ def one_of(name: str, value: object, choices: tuple[object, ...] | list[object])
     if value not in choices:
         raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
     return value
+
+
+def positive_array(name: str, values: object) -> np.ndarray:
+    """``values`` as a non-empty float array, or ``ValueError`` unless every entry is finite, > 0."""
+    a = np.asarray(values, dtype=float)
+    if a.size == 0:
+        raise ValueError(f"{name} must not be empty")
+    ok = np.isfinite(a) & (a > 0.0)
+    if not np.all(ok):
+        raise ValueError(f"{name} must be finite and > 0, got {a[~ok].ravel()[0]!r}")
+    return a

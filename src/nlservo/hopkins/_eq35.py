@@ -20,14 +20,13 @@ import scipy.stats
 
 from .._elements import Element
 from .._keq import (
+    _SPLITS,
     _check_input,
-    _check_keq,
-    _check_split,
-    _check_zeta,
     _keq_scalar,
 )
 from .._random_process import GaussianSpectrum
 from .._spectral import brown_nilsson_i3
+from .._validate import nonnegative, one_of, positive_or_inf
 
 __all__ = [
     "error_spectrum",
@@ -75,7 +74,7 @@ def error_spectrum(
     >>> round(float(error_spectrum(1.0, 1.0, 0.5)), 12)   # (2 / 1) * Phi_R(1) = 2 * 0.5
     1.0
     """
-    k, z = _check_keq(keq), _check_zeta(zeta)
+    k, z = nonnegative("keq", keq), positive_or_inf("zeta", zeta)
     sp = _check_input(input)
     w = np.asarray(omega, dtype=float)
     phi_r = sp.density(w)
@@ -132,7 +131,7 @@ def rms_error(
     >>> round(rms_error(0.6, 1.3, method="quadrature"), 6) == round(rms_error(0.6, 1.3), 6)
     True
     """
-    k, z = _check_keq(keq), _check_zeta(zeta)
+    k, z = nonnegative("keq", keq), positive_or_inf("zeta", zeta)
     sp = _check_input(input)
     if method not in ("closed_form", "brown_nilsson", "quadrature"):
         raise ValueError(
@@ -197,7 +196,7 @@ def zeta_least_error(keq: float, *, input: GaussianSpectrum | None = None) -> fl
     >>> round(zeta_least_error(0.6), 4)          # "approximately 1.3"
     1.3062
     """
-    k = _check_keq(keq)
+    k = nonnegative("keq", keq)
     if k == 0:
         raise ValueError(
             "keq must be > 0: at K_eq = 0 the loop is open and sigma_E does not depend on zeta"
@@ -274,8 +273,8 @@ def operating_point(
     >>> round(op.sigma_e, 4), round(op.keq, 4)
     (0.6745, 0.6174)
     """
-    z = _check_zeta(zeta)
-    split = _check_split(split)
+    z = positive_or_inf("zeta", zeta)
+    split = one_of("split", split, _SPLITS)
     sp = _check_input(input)
     method = "closed_form" if sp.kind == "first_order" else "quadrature"
 
