@@ -59,7 +59,7 @@ def error_spectrum(
     zeta : float
         Damping ratio (> 0; ``np.inf`` for the limit, where ``E = R``).
     input : GaussianSpectrum, optional
-        Input spectrum (default :data:`EQ30`, Hopkins' ``1/(1 + omega^2)``).
+        Input spectrum (default :data:`~nlservo.EQ30`, Hopkins' ``1/(1 + omega^2)``).
 
     Returns
     -------
@@ -101,7 +101,7 @@ def rms_error(
     zeta : float
         Damping ratio of the plant ``1/(s (s + 2 zeta))`` (> 0, ``np.inf`` for the limit).
     input : GaussianSpectrum, optional
-        Input spectrum; default :data:`EQ30` (``Phi_R = 1/(1 + omega^2)``, mean square 1/2).
+        Input spectrum; default :data:`~nlservo.EQ30` (``Phi_R = 1/(1 + omega^2)``, mean square 1/2).
     method : {"closed_form", "brown_nilsson", "quadrature"}
         ``"closed_form"``: for a first-order input of corner ``w`` and rms ``sigma_R``,
         ``sigma_E^2 = 2 sigma_R^2 w (K + 2 zeta w + 4 zeta^2) / (4 zeta (K + w^2 + 2 zeta w))``,
@@ -176,7 +176,7 @@ def zeta_least_error(keq: float, *, input: GaussianSpectrum | None = None) -> fl
     keq : float
         Equivalent gain (> 0; at ``K_eq = 0`` the error does not depend on ``zeta``).
     input : GaussianSpectrum, optional
-        First-order input spectrum (default :data:`EQ30`).
+        First-order input spectrum (default :data:`~nlservo.EQ30`).
 
     Returns
     -------
@@ -249,9 +249,9 @@ def operating_point(
     zeta : float
         Damping ratio (> 0, ``np.inf`` allowed).
     input : GaussianSpectrum, optional
-        Input spectrum (default :data:`EQ30`; other spectra use quadrature).
+        Input spectrum (default :data:`~nlservo.EQ30`; other spectra use quadrature).
     split : {"hopkins", "first_order"}
-        Model of the hysteresis band (see :func:`keq`).
+        Model of the hysteresis band (see :func:`~nlservo.keq`).
 
     Returns
     -------
