@@ -3,11 +3,23 @@ parameter and the allowed range."""
 
 from __future__ import annotations
 
+import functools
 import math
+import warnings
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 
-__all__ = ["finite", "positive", "nonnegative", "positive_or_inf", "one_of", "positive_array"]
+__all__ = [
+    "finite",
+    "positive",
+    "nonnegative",
+    "positive_or_inf",
+    "one_of",
+    "positive_array",
+    "renamed_keywords",
+]
 
 
 def finite(name: str, value: object) -> float:
@@ -69,5 +81,35 @@ def positive_array(name: str, values: object) -> np.ndarray:
         raise ValueError(f"{name} must not be empty")
     ok = np.isfinite(a) & (a > 0.0)
     if not np.all(ok):
-        raise ValueError(f"{name} must be finite and > 0, got {a[~ok].ravel()[0]!r}")
+        raise ValueError(f"{name} must be finite and > 0, got {float(a[~ok].ravel()[0])!r}")
     return a
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def renamed_keywords(**old_to_new: str) -> Callable[[_F], _F]:
+    """Keep an old keyword of a public function working, with a ``DeprecationWarning``.
+
+    ``@renamed_keywords(umax="level")`` makes ``f(umax=1.0)`` call ``f(level=1.0)`` and warn;
+    passing both is a ``TypeError``.
+    """
+
+    def decorate(func: _F) -> _F:
+        @functools.wraps(func)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            for old, new in old_to_new.items():
+                if old in kwargs:
+                    if new in kwargs:
+                        raise TypeError(f"{func.__name__}() got both {old!r} and {new!r}")
+                    warnings.warn(
+                        f"{func.__name__}(): the keyword {old!r} is deprecated; use {new!r}",
+                        DeprecationWarning,
+                        stacklevel=2,
+                    )
+                    kwargs[new] = kwargs.pop(old)
+            return func(*args, **kwargs)
+
+        return wrapper  # type: ignore[return-value]
+
+    return decorate
