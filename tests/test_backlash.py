@@ -90,3 +90,132 @@ def test_branches_and_errors():
         Backlash(0.1, slope=0.0)
     with pytest.raises(ValueError, match="boolean"):
         Backlash(True)
+
+
+# --- exact simulation -------------------------------------------------------------------------
+from scipy.integrate import solve_ivp  # noqa: E402
+
+from nlservo import simulate  # noqa: E402
+
+
+def ivp_backlash(plant, width, slope, r, t_end, rtol=1e-11):
+    """Independent reference: solve_ivp with events for the loop with backlash (strictly proper
+    plant): held segments end when e crosses the play's edge, engaged ones when de/dt = 0."""
+    ss = control.ss(plant)
+    A, B, C = np.asarray(ss.A), np.asarray(ss.B).ravel(), np.asarray(ss.C).ravel()
+    half = width / 2
+    x, t = np.zeros(A.shape[0]), 0.0
+    e0 = r
+    z = slope * (e0 - half) if e0 > half else slope * (e0 + half) if e0 < -half else 0.0
+    mode = "held"
+    ts, es, us = [], [], []
+
+    def u_of(xv, mode, z):
+        e = r - C @ xv
+        return z if mode == "held" else slope * (e - half if mode == "up" else e + half)
+
+    while t < t_end:
+        rhs = lambda _t, xv, mode=mode, z=z: A @ xv + B * u_of(xv, mode, z)  # noqa: E731
+        if mode == "held":
+            c = z / slope
+            ev_up = lambda _t, xv, c=c: (r - C @ xv) - (c + half)  # noqa: E731
+            ev_dn = lambda _t, xv, c=c: (r - C @ xv) - (c - half)  # noqa: E731
+            ev_up.terminal, ev_up.direction = True, 1
+            ev_dn.terminal, ev_dn.direction = True, -1
+            events = [ev_up, ev_dn]
+        else:
+            rate = lambda _t, xv, rhs=rhs: -(C @ rhs(_t, xv))  # noqa: E731
+            rate.terminal, rate.direction = True, (-1 if mode == "up" else 1)
+            events = [rate]
+        sol = solve_ivp(
+            rhs,
+            (t, t_end),
+            x,
+            method="DOP853",
+            rtol=rtol,
+            atol=1e-13,
+            events=events,
+            dense_output=True,
+        )
+        tt = np.linspace(t, sol.t[-1], 200)
+        xs = sol.sol(tt)
+        ts.append(tt)
+        es.append(r - C @ xs)
+        us.append([u_of(xs[:, k], mode, z) for k in range(tt.size)])
+        x, t = sol.y[:, -1], sol.t[-1]
+        if sol.status != 1:
+            break
+        e = r - C @ x
+        if mode == "held":
+            mode = "up" if sol.t_events[0].size else "down"
+            # step off the edge so the event does not fire again at once
+        else:
+            z, mode = u_of(x, mode, z), "held"
+        del e
+    return sol, np.concatenate(ts), np.concatenate(es), np.concatenate(us)
+
+
+SERVO = control.tf([0.8], [0.5, 1.5, 1, 0])  # a stable type-1 servo whose backlash cycles
+
+
+@pytest.mark.parametrize("width, slope", [(0.2, 1.0), (0.5, 1.3)])
+def test_simulation_against_solve_ivp_with_events(width, slope):
+    _, t, e_ref, u_ref = ivp_backlash(SERVO, width, slope, r=1.0, t_end=40.0)
+    resp = simulate(SERVO, Backlash(width, slope), r=1.0, t=t, t_end=40.0)
+    np.testing.assert_allclose(resp.e, e_ref, atol=2e-8)
+    np.testing.assert_allclose(resp.u, u_ref, atol=2e-8)
+    kinds = {ev.kind for ev in resp.events}
+    assert kinds == {"reversal", "engage"}
+    assert len(resp.events) >= 8
+
+
+def test_output_always_on_the_characteristic_along_a_response():
+    bl = Backlash(0.3, slope=2.0)
+    resp = simulate(SERVO, bl, r=0.7, t_end=60.0)
+    u_dev = np.abs(resp.e - resp.u / bl.slope)
+    assert np.all(u_dev <= bl.half + 1e-12)  # never outside the play
+    for seg in resp.segments:  # engaged segments lie on the edges of the play
+        tt = np.linspace(seg.t0, seg.t1, 7)
+        e = resp._loop.e(seg.states(tt), seg.branch) if hasattr(resp, "_loop") else None
+        if e is None or seg.branch.startswith("held"):
+            continue
+        u = bl.branch_output(seg.branch, e)
+        np.testing.assert_allclose(np.abs(e - u / bl.slope), bl.half, atol=1e-12)
+
+
+def test_grazing_the_edge_of_the_play():
+    # An undamped plant holding output 0: c oscillates with amplitude a about 0, so e = -c
+    # touches the edge of a play of half-width 1 tangentially when a = 1 (a grazing contact).
+    plant = control.ss([[0, 1], [-1, 0]], [[0], [1]], [[1, 0]], [[0]])
+    grid = np.linspace(0, 20, 2001)
+    resp = simulate(plant, Backlash(2.0), r=0.0, x0=[1.0, 0.0], t=grid, t_end=20)
+    np.testing.assert_allclose(resp.u, 0.0, atol=1e-12)  # touched, never pushed
+    np.testing.assert_allclose(resp.e, -np.cos(grid), atol=1e-12)
+    # a hair past the edge pushes the output by about that hair, no more
+    resp = simulate(plant, Backlash(2.0), r=0.0, x0=[1.0 + 1e-9, 0.0], t=grid, t_end=20)
+    first = grid < 3.0  # before the next contact, at t = pi
+    assert 0 < np.max(np.abs(resp.u[first])) < 2e-9
+
+
+def test_oscillation_describing_function_and_exact():
+    from nlservo import oscillation
+
+    plant = control.tf([4.0], [1, 1, 0])
+    df = oscillation(plant, Backlash(0.2), method="describing_function")
+    ex = oscillation(plant, Backlash(0.2), r=1.0, method="simulation")
+    assert df.stable and not df.exact and ex.exact
+    # the first-harmonic balance holds at the reported cycle
+    G = complex(control.evalfr(plant, 1j * df.frequency))
+    assert abs(1 + Backlash(0.2).describing_function(df.amplitude) * G) < 1e-9
+    # against the exact cycle: a few percent, as the book states
+    assert abs(df.amplitude / ex.amplitude - 1) < 0.05
+    assert abs(df.frequency / ex.frequency - 1) < 0.05
+    # homogeneity: twice the play, twice the amplitude, the same frequency
+    ex2 = oscillation(plant, Backlash(0.4), r=1.0, method="simulation")
+    # (the simulated cycle has converged to detect_oscillation's rtol 1e-7, not further)
+    assert ex2.amplitude == pytest.approx(2 * ex.amplitude, rel=1e-6)
+    assert ex2.frequency == pytest.approx(ex.frequency, rel=1e-6)
+    none = oscillation(control.tf([1.5], [1, 1, 0]), Backlash(0.2), method="describing_function")
+    assert none.mode == "none"
+    with pytest.raises(ValueError, match="applies to relays"):
+        oscillation(plant, Backlash(0.2), method="locus")

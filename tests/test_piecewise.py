@@ -197,3 +197,23 @@ def test_rejects(kwargs, match):
         Hysteresis(Saturation(1.0), SAT_DZ, rise=1.0, fall=0.0)
     with pytest.raises(ValueError, match="sigma"):
         SAT_DZ.keq(0.0)
+
+
+def test_oscillation_accepts_piecewise_elements():
+    from nlservo import Relay, oscillation
+
+    plant = control.tf([-1, 1], [1, 2, 1])  # Ito's K(1 - sT)/(1 + sT)^2, K = T = 1
+    drawn = Hysteresis(
+        PiecewiseLinear([0], [-1.0]), PiecewiseLinear([0], [1.0]), rise=0.1, fall=-0.1
+    )
+    ours = oscillation(plant, drawn, method="describing_function")
+    ref = oscillation(plant, Relay(1.0, hysteresis=0.1), method="describing_function")
+    assert ours.frequency == pytest.approx(ref.frequency, rel=1e-9)
+    assert ours.amplitude == pytest.approx(ref.amplitude, rel=1e-9)
+    ex = oscillation(plant, drawn, r=0.0, x0=[0.05, 0.0], method="simulation")
+    ex_ref = oscillation(
+        plant, Relay(1.0, hysteresis=0.1), r=0.0, x0=[0.05, 0.0], method="simulation"
+    )
+    assert ex.frequency == pytest.approx(ex_ref.frequency, rel=1e-9)
+    with pytest.raises(ValueError, match="applies to relays"):
+        oscillation(plant, drawn, method="locus")

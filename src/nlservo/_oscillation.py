@@ -36,6 +36,7 @@ import scipy.linalg
 import scipy.optimize
 from scipy.optimize import brentq
 
+from ._backlash import Backlash
 from ._elements import Element, Relay, Saturation
 from ._locus import (
     _PI,
@@ -49,6 +50,7 @@ from ._locus import (
 )
 from ._lti import StateSpaceData, as_state_space, expm_batch
 from ._periodic import periodic_ac_response
+from ._piecewise import Hysteresis, PiecewiseLinear
 from ._validate import finite, positive
 
 __all__ = [
@@ -1073,16 +1075,9 @@ def _pick(found: list[Oscillation], method: str, mode: str | None) -> Oscillatio
 # --------------------------------------------------------------------------------------------
 # describing function
 def _df(plant, ss: StateSpaceData, element: Element, r: float, T: float) -> list[Oscillation]:
-    if isinstance(element, Relay):
-        a_min = element.on if element.on > 0 else 1e-6 * element.h
-    elif isinstance(element, Saturation):
-        a_min = element.corner
-    else:
-        raise ValueError("method='describing_function' supports Relay and Saturation elements")
     omega = np.geomspace(1e-3, 1e3, 800) / T
     G = _gain_curve(ss, omega)
-    level = element.h if isinstance(element, Relay) else element.level
-    a_max = 20.0 * (level * float(np.max(np.abs(G))) + a_min) + 10 * a_min
+    a_min, a_max = _df_amplitudes(element, float(np.max(np.abs(G))))
     A = np.geomspace(a_min * (1 + 1e-9), a_max, 150)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -1106,7 +1101,9 @@ def _df(plant, ss: StateSpaceData, element: Element, r: float, T: float) -> list
             continue
 
         stable = _df_cycle_stable(ss, element, a, w)
-        if isinstance(element, Saturation):
+        if not isinstance(element, Saturation | Relay):
+            angles = None  # switching angles are Ito's, for his relays and saturation
+        elif isinstance(element, Saturation):
             angles = (math.acos(min(1.0, element.corner / a)),)
         elif element.has_deadzone:
             half = 0.5 * (math.acos(min(1, element.on / a)) + math.acos(min(1, element.off / a)))
@@ -1140,6 +1137,36 @@ def _df(plant, ss: StateSpaceData, element: Element, r: float, T: float) -> list
         ):
             uniq.append(o)
     return uniq
+
+
+def _df_amplitudes(element: Element, gain_max: float) -> tuple[float, float]:
+    """The amplitude range searched for intersections: from where the element first switches
+    to well past where its output scale, through the plant's largest gain, can carry it."""
+    if isinstance(element, Relay):
+        a_min = element.on if element.on > 0 else 1e-6 * element.h
+        level = element.h
+    elif isinstance(element, Saturation):
+        a_min, level = element.corner, element.level
+    elif isinstance(element, Backlash):
+        # N depends on A / width only: a cycle, if any, lies within a few decades of the play
+        if element.width == 0:
+            raise ValueError(
+                "Backlash(width=0) is a linear gain: it has no describing-function cycle"
+            )
+        return element.half, 1e4 * element.width
+    elif isinstance(element, PiecewiseLinear | Hysteresis):
+        levels = element.switching_levels()
+        positive = [abs(v) for v in levels if v != 0.0]
+        a_min = (
+            1e-6 * max(positive, default=1.0) if not positive or 0.0 in levels else min(positive)
+        )
+        return a_min, 1e4 * max(max(positive, default=1.0), a_min)
+    else:
+        raise ValueError(
+            "method='describing_function' supports Relay, Saturation, Backlash, PiecewiseLinear "
+            f"and Hysteresis elements, got {type(element).__name__}"
+        )
+    return a_min, 20.0 * (level * gain_max + a_min) + 10 * a_min
 
 
 def _rhp_count(A: np.ndarray, BC: np.ndarray, N: complex) -> int:
@@ -1369,7 +1396,12 @@ def oscillations(
     if isinstance(element, Saturation):
         return _sat_locus(ss, element, r, T)
     if not isinstance(element, Relay):
-        raise ValueError("the locus method supports Relay and Saturation elements")
+        raise ValueError(
+            "method='locus' applies to relays (Relay) and to Saturation: Ito's modified "
+            "frequency response locus assumes the element's output waveform, which a "
+            f"{type(element).__name__} does not fix; use method='describing_function' "
+            "(approximate) or method='simulation' (exact)"
+        )
     if element.has_deadzone:
         return _locus_dead_zone_normal(ss, element, r, T) + _locus_limping(ss, element, r, T)
     return _locus_relay_two(ss, element, r, T)

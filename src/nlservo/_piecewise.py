@@ -190,6 +190,10 @@ class PiecewiseLinear(Element):
             raise ValueError(f"branch must be one of {sorted(self.branches)}, got {branch!r}")
         return int(branch[1:])
 
+    def switching_levels(self) -> tuple[float, ...]:
+        """The input levels at which the element changes branch (its breakpoints)."""
+        return tuple(s[1] for s in self._segments[:-1])
+
     def _is_jump(self, level: float) -> bool:
         return any(level == j for j, _ in self._jumps)
 
@@ -352,6 +356,19 @@ class Hysteresis(Element):
         if e >= self.rise or (e > self.fall and self.initial == "upper"):
             return f"upper:{self.upper.initial_branch(e)}"
         return f"lower:{self.lower.initial_branch(e)}"
+
+    def switching_levels(self) -> tuple[float, ...]:
+        """The input levels at which the element changes branch."""
+        return tuple(
+            sorted(
+                {
+                    self.rise,
+                    self.fall,
+                    *self.lower.switching_levels(),
+                    *self.upper.switching_levels(),
+                }
+            )
+        )
 
     def describing_function(self, A: float) -> complex:
         return traced_describing_function(self, A)
