@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+import scipy.linalg
 
 __all__ = ["StateSpaceData", "as_state_space", "AffineFlow", "expm_batch"]
 
@@ -177,6 +178,9 @@ class AffineFlow:
     """
 
     _TERMS = 24
+    # Anchors stored per start state at most; beyond, an anchor is reached by binary powers
+    # of the one-step transition (log2(k) products), so work and memory stay bounded.
+    _MAX_ANCHORS = 64
 
     def __init__(self, M: np.ndarray, b: np.ndarray) -> None:
         M = np.asarray(M, dtype=float)
@@ -194,6 +198,19 @@ class AffineFlow:
         self.eigenvalues = np.linalg.eigvals(M) if n else np.zeros(0)
         self.spectral_radius = float(np.max(np.abs(self.eigenvalues))) if n else 0.0
         norm = float(np.max(np.abs(M).sum(axis=0))) if n else 0.0
+        # A badly scaled realisation (python-control's companion form of a plant with poles
+        # spread over decades has entries up to |p|^n) makes ||M|| >> the spectral radius and
+        # the Taylor step 1/||M|| tiny. A diagonal similarity by powers of two (exact in
+        # floating point) balances M; the flow is computed in the balanced coordinates
+        # x = D z, and only where that shrinks the norm substantially.
+        self._scale: np.ndarray | None = None
+        if n > 1 and norm > 0:
+            Mb, (sc, _) = scipy.linalg.matrix_balance(M, permute=False, separate=True)
+            norm_b = float(np.max(np.abs(Mb).sum(axis=0)))
+            if norm_b < 0.25 * norm:
+                self._scale = sc
+                M, b, norm = Mb, b / sc, norm_b
+        self._Mi, self._bi = M, b  # the matrices the series is built on
         self.H = 1.0 / norm if norm > 0 else math.inf
         K = self._TERMS
         powers = np.empty((K, n, n))
@@ -211,14 +228,36 @@ class AffineFlow:
             S = np.tensordot(c, powers, axes=1)  # sum_j c_j M^(j-1)
             self._phi_H = np.eye(n) + S @ M
             self._g_H = S @ b
+            step = np.eye(n + 1)
+            step[:n, :n], step[:n, n] = self._phi_H, self._g_H
+            self._step_powers = [step]  # step^(2^j), grown on demand
 
     def transition(self, tau: np.ndarray) -> np.ndarray:
         """Batched augmented exponentials, shape (len(tau), n+1, n+1)."""
         tau = np.atleast_1d(np.asarray(tau, dtype=float))
         return expm_batch(tau[:, None, None] * self._aug[None, :, :])
 
+    def _far_anchors(self, x0: np.ndarray, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States at k H for the given k (any size) and their derivatives, by binary powers
+        of the one-step transition: ``log2(k)`` products each, no table of all anchors."""
+        n = self.n
+        z = np.empty((ks.size, n + 1))
+        z[:, :n], z[:, n] = x0, 1.0
+        nbits = int(ks.max()).bit_length() if ks.size else 0
+        while len(self._step_powers) < nbits:
+            P = self._step_powers[-1]
+            self._step_powers.append(P @ P)
+        for j in range(nbits):
+            sel = ((ks >> j) & 1).astype(bool)
+            if np.any(sel):
+                z[sel] = z[sel] @ self._step_powers[j].T
+        xs = z[:, :n]
+        return xs, xs @ self._Mi.T + self._bi
+
     def _anchors(self, x0: np.ndarray, kmax: int) -> tuple[np.ndarray, np.ndarray]:
         """States at k H, k = 0..kmax, and their derivatives M x + b."""
+        if kmax > self._MAX_ANCHORS:
+            raise ValueError("kmax beyond _MAX_ANCHORS: use _far_anchors")  # pragma: no cover
         key = x0.tobytes()
         cached = self._anchor_cache.get(key)
         if cached is not None and cached[0].shape[0] > kmax:
@@ -227,7 +266,7 @@ class AffineFlow:
         xs[0] = x0
         for k in range(kmax):
             xs[k + 1] = self._phi_H @ xs[k] + self._g_H
-        f = xs @ self.M.T + self.b
+        f = xs @ self._Mi.T + self._bi
         if len(self._anchor_cache) > 256:
             self._anchor_cache.clear()
         self._anchor_cache[key] = (xs, f)
@@ -239,13 +278,24 @@ class AffineFlow:
         x0 = np.ascontiguousarray(x0, dtype=float)
         if tau.size and np.min(tau) < 0:
             raise ValueError("tau must be >= 0")
+        if self._scale is not None:
+            return self._states(x0 / self._scale, tau) * self._scale
+        return self._states(x0, tau)
+
+    def _states(self, x0: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if math.isfinite(self.H):
-            k = np.floor(tau / self.H).astype(int)
+            k = np.floor(tau / self.H).astype(np.int64)
         else:
-            k = np.zeros(tau.size, dtype=int)
+            k = np.zeros(tau.size, dtype=np.int64)
         kmax = int(k.max()) if tau.size else 0
-        xs, f = self._anchors(x0, kmax)
-        delta = tau - k * (self.H if math.isfinite(self.H) else 0.0)
+        if kmax > self._MAX_ANCHORS:
+            ku, inv = np.unique(k, return_inverse=True)
+            xs, f = self._far_anchors(x0, ku)
+            xs, f, k = xs[inv], f[inv], np.arange(k.size)
+            delta = tau - ku[inv] * self.H
+        else:
+            xs, f = self._anchors(x0, kmax)
+            delta = tau - k * (self.H if math.isfinite(self.H) else 0.0)
         n, K = self.n, self._TERMS
         # x(kH + delta) = x_k + S(delta) f_k with S(delta) = sum_j delta^j M^(j-1) / j!
         if tau.size == 1:  # the root finder's case: no batching overhead
@@ -262,6 +312,42 @@ class AffineFlow:
         S = (P @ self._scaled_powers).reshape(tau.size, n, n)
         return xs[k] + np.matmul(S, f[k][:, :, None])[:, :, 0]
 
+    def search_states(self, x0: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """States for a crossing search: :meth:`states`, or, where those would need more
+        than ``_MAX_ANCHORS`` anchors (a stiff or badly scaled flow far from ``x0``), the
+        modal solution ``x_eq + V exp(Lambda tau) V^-1 (x0 - x_eq)`` when ``M`` is invertible
+        with well-conditioned eigenvectors: a few exponentials per point instead of
+        ``log2(tau ||M||)`` matrix products. Accurate to about ``cond(V) * eps`` relative,
+        enough to bracket a crossing; the crossing itself is refined on :meth:`output_at`."""
+        tau = np.atleast_1d(np.asarray(tau, dtype=float))
+        if (
+            not math.isfinite(self.H)
+            or tau.size == 0
+            or float(np.max(tau)) <= self._MAX_ANCHORS * self.H
+        ):
+            return self.states(x0, tau)
+        modal = self._modal()
+        if modal is None:
+            return self.states(x0, tau)
+        lam, V, Vinv, x_eq = modal
+        w = Vinv @ (np.asarray(x0, dtype=float) - x_eq)
+        with np.errstate(over="ignore", invalid="ignore"):
+            z = np.exp(np.outer(tau, lam)) * w
+        return (z @ V.T).real + x_eq
+
+    def _modal(self):
+        if not hasattr(self, "_modal_cache"):
+            out = None
+            try:
+                lam, V = np.linalg.eig(self.M)
+                if np.linalg.cond(V) < 1e6 and np.min(np.abs(lam)) > 1e-12 * self.spectral_radius:
+                    x_eq = -np.linalg.solve(self.M, self.b)
+                    out = (lam, V, np.linalg.inv(V), x_eq)
+            except np.linalg.LinAlgError:
+                out = None
+            self._modal_cache = out
+        return self._modal_cache
+
     def output_at(self, x0: np.ndarray, c: np.ndarray, tau: float) -> tuple[float, float]:
         """``(c @ x(tau), c @ x'(tau))`` for one offset, as Python floats.
 
@@ -271,15 +357,23 @@ class AffineFlow:
         tau = float(tau)
         if tau < 0:
             raise ValueError("tau must be >= 0")
+        if self._scale is not None:
+            x0, c = np.asarray(x0, dtype=float) / self._scale, np.asarray(c) * self._scale
         k = int(math.floor(tau / self.H)) if math.isfinite(self.H) else 0
         key = (x0.tobytes(), c.tobytes(), k)
         coef = self._output_cache.get(key)
         if coef is None:
-            xs, f = self._anchors(np.ascontiguousarray(x0, dtype=float), k)
+            x0c = np.ascontiguousarray(x0, dtype=float)
+            if k > self._MAX_ANCHORS:
+                xs, f = self._far_anchors(x0c, np.array([k], dtype=np.int64))
+                xk, fk = xs[0], f[0]
+            else:
+                xs, f = self._anchors(x0c, k)
+                xk, fk = xs[k], f[k]
             n, K = self.n, self._TERMS
             # q_j = c M^(j-1) f_k / j!, j = 1..K
-            q = (self._scaled_powers.reshape(K, n, n) @ f[k]) @ c
-            coef = (float(xs[k] @ c), q.tolist(), (q * np.arange(1, K + 1)).tolist())
+            q = (self._scaled_powers.reshape(K, n, n) @ fk) @ c
+            coef = (float(xk @ c), q.tolist(), (q * np.arange(1, K + 1)).tolist())
             if len(self._output_cache) > 4096:
                 self._output_cache.clear()
             self._output_cache[key] = coef
