@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -665,6 +665,26 @@ def _error_evaluator(loop: _Loop, flow: AffineFlow, branch: str, x0: np.ndarray)
 _HUGE = 1e100  # a state this large has left any physical range; beyond it products overflow
 
 
+def _rate_evaluator(loop: _Loop, flow: AffineFlow, branch: str, x0: np.ndarray):
+    """``tau -> (de/dt, d2e/dt2, d3e/dt3)`` along ``flow`` from ``x0``: the crossing function
+    of a transition on the input's rate (``Transition.on_rate``), with a scalar form."""
+    c = loop.output(branch)[1]
+    cm = flow.M.T @ c
+    cmm = flow.M.T @ cm
+    cb = float(c @ flow.b)
+
+    def evaluate(tau: np.ndarray):
+        xd = flow.derivative(flow.states(x0, tau))
+        return -(xd @ c), -(xd @ cm), -(xd @ cmm)
+
+    def scalar(tau: float) -> tuple[float, float]:
+        y, yd = flow.output_at(x0, cm, tau)  # de/dt = -(c M x + c b), d2e/dt2 = -c M dx/dt
+        return -y - cb, -yd
+
+    evaluate.scalar = scalar  # type: ignore[attr-defined]
+    return evaluate
+
+
 def _error_derivatives(
     loop: _Loop, flow: AffineFlow, branch: str, x: np.ndarray
 ) -> list[tuple[float, float]]:
@@ -675,8 +695,11 @@ def _error_derivatives(
     """
     c = loop.output(branch)[1]
     w = flow.derivative(x)
-    v = np.abs(w)
     absM, absc = np.abs(flow.M), np.abs(c)
+    # The rounding of M x + b is that of a state computed to rounding of its norm, not of the
+    # (possibly cancelling, possibly zero) terms: at a turning point of e (a backlash reversal)
+    # e' is zero only to rounding, and must read as zero.
+    v = absM.sum(axis=1) * float(np.max(np.abs(x), initial=0.0)) + np.abs(flow.b)
     out = []
     for _ in range(flow.n):
         out.append((-float(c @ w), float(absc @ v)))
@@ -891,13 +914,18 @@ def simulate(
             # threshold only if e equals it to rounding (r = 1e-12 from rest is not r = 0).
             strict = t_now == 0.0 and branch0 is None
             gs = []
+            rate_on = None
             for tr in trs:
+                # A transition on the input's rate (a backlash reversal) crosses on de/dt
+                if tr.on_rate and rate_on is None:
+                    rate_on = _rate_evaluator(loop, flow, branch, x_now)
+                ev, ev1 = (rate_on, rate_on.scalar) if tr.on_rate else (error_on, error_on.scalar)
 
-                def g(tau, _d=float(tr.direction), _thr=tr.threshold, _ev=error_on):
+                def g(tau, _d=float(tr.direction), _thr=tr.threshold, _ev=ev):
                     e, ed, edd = _ev(tau)
                     return _d * (e - _thr), _d * ed, _d * edd
 
-                def g1(tau, _d=float(tr.direction), _thr=tr.threshold, _ev=error_on.scalar):
+                def g1(tau, _d=float(tr.direction), _thr=tr.threshold, _ev=ev1):
                     e, ed = _ev(tau)
                     return _d * (e - _thr), _d * ed
 
@@ -927,9 +955,11 @@ def simulate(
                             immediate_ok=True,
                             t_start=w0,
                             g_scalar=g1,
-                            start_derivs=[(d * v, sc) for v, sc in derivs],
+                            start_derivs=[(d * v, sc) for v, sc in derivs[int(tr.on_rate) :]],
                             start_tol=(
-                                _start_tol(loop, branch, x_now, tr.threshold) if strict else None
+                                _start_tol(loop, branch, x_now, tr.threshold)
+                                if strict and not tr.on_rate
+                                else None
                             ),
                         )
                     if tau is not None and (best is None or tau < best[0]):
@@ -963,11 +993,15 @@ def simulate(
         if not np.all(np.isfinite(x_sw)) or float(np.max(np.abs(x_sw))) > _HUGE:
             _check_bounded(loop, flow, branch, x_now, t_now, t_sw, t_end)
         segments.append(Segment(t_now, t_sw, x_now, branch, flow, br.gain, br.offset))
+        e_sw = float(loop.e(x_sw, branch))
+        target = element.target_branch(tr, e_sw)  # a held output is set here, from the state
+        if target != tr.target:
+            tr = replace(tr, target=target)
         events.append(
             Event(
                 time=t_sw,
                 x=x_sw,
-                e=float(loop.e(x_sw, branch)),
+                e=e_sw,
                 edot=float(loop.edot(flow, x_sw, branch)),
                 kind=tr.kind,
                 source=branch,
