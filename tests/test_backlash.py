@@ -219,3 +219,12 @@ def test_oscillation_describing_function_and_exact():
     assert none.mode == "none"
     with pytest.raises(ValueError, match="applies to relays"):
         oscillation(plant, Backlash(0.2), method="locus")
+
+
+def test_a_response_reports_its_hunting_cycle():
+    # detect_oscillation keys switchings by branch family: the held value in a held branch's
+    # name converges only with the cycle, so it must not decide what "the same switching" is
+    resp = simulate(control.tf([4.0], [1, 1, 0]), Backlash(0.2), r=1.0, t_end=400)
+    osc = resp.oscillation()
+    assert osc.mode == "normal" and osc.frequency == pytest.approx(1.21515, rel=1e-4)
+    assert Backlash(0.2).branch_family(held(0.3)) == "held"

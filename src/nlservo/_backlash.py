@@ -119,6 +119,9 @@ class Backlash(Element):
             Transition(c - self.half, -1, "down", "engage"),
         )
 
+    def branch_family(self, branch: str) -> str:
+        return "held" if branch.startswith("held:") else branch
+
     def target_branch(self, tr: Transition, e: float) -> str:
         """At a reversal the output is held at its value on the engaged branch."""
         if tr.kind == "reversal":

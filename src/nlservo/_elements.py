@@ -111,6 +111,11 @@ class Element(control.DescribingFunctionNonlinearity):
         b = self.branches[branch]
         return b.gain * np.asarray(e, dtype=float) + b.offset
 
+    def branch_family(self, branch: str) -> str:
+        """The name under which ``branch`` recurs from one cycle to the next (itself here; the
+        held branches of backlash, named by their held value, are one family)."""
+        return branch
+
     def target_branch(self, tr: Transition, e: float) -> str:
         """The branch entered by the transition ``tr`` at input ``e`` (``tr.target`` here;
         an element with a state-dependent branch, such as a held output, overrides it)."""

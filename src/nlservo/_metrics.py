@@ -293,9 +293,15 @@ def detect_oscillation(
         raise ValueError(
             f"no steady oscillation: only {len(events)} switchings by t_end = {response.t_end}"
         )
-    last = events[-1]
-    key = (last.source, last.target)
-    same = [ev for ev in events if (ev.source, ev.target) == key]
+    # The same switching, cycle after cycle: branches named by family, since a held output's
+    # branch (backlash) carries its value in its name, which converges only with the cycle.
+    family = getattr(response.element, "branch_family", lambda b: b)
+
+    def key_of(ev):
+        return (family(ev.source), family(ev.target))
+
+    key = key_of(events[-1])
+    same = [ev for ev in events if key_of(ev) == key]
     if len(same) < min_periods + 1:
         raise ValueError("no steady oscillation: too few repetitions of the last switching")
     times = np.array([ev.time for ev in same[-(min_periods + 1) :]])
