@@ -158,10 +158,14 @@ async (opts) => {
   res.clientWidth = vw;
   res.wide = [];
   if (res.scrollWidth > vw + 1) {
+    // inside a box that scrolls or clips, or in a fixed drawer: does not widen the page
     const scrolls = el => {
+      if (getComputedStyle(el).position === 'fixed') return true;
       for (let a = el.parentElement; a && a !== document.body; a = a.parentElement) {
-        const ox = getComputedStyle(a).overflowX;
+        const cs = getComputedStyle(a);
+        const ox = cs.overflowX;
         if (ox === 'auto' || ox === 'scroll' || ox === 'hidden' || ox === 'clip') return true;
+        if (cs.position === 'fixed') return true;
       }
       return false;
     };
@@ -209,9 +213,9 @@ async (opts) => {
 # Raw TeX outside MathJax: a dollar sign, a TeX command, a TeX group after ^ or _, \( \[.
 _TEX = re.compile(r"\$|\\(?:[A-Za-z]{2,}|[()\[\]{},;!])|[\^_]\{")
 _REFRESH = re.compile(r'<meta http-equiv="refresh" content="\d+;\s*url=([^"]+)"', re.I)
-_PIPE = re.compile(
-    r"^\s*\|?\s*:?-{3,}:?\s*\||\|\s*[—–-]{1,3}\s*\|\s*[—–-]{1,3}\s*\||(\|[^|\n]{1,80}){3,}\|"
-)
+# Pipe-table text: a separator row (|---|---| or |—|—|), or a line that is a row of 3+ cells.
+_PIPE = re.compile(r"\|\s*:?[-—–]{1,}:?\s*\|\s*:?[-—–]{1,}:?\s*\||^\s*\|(?:[^|\n]*\|){3,}\s*$")
+
 
 
 @dataclass
@@ -411,16 +415,14 @@ def _check_page(context, url, rep: PageReport, server, root, shot=None) -> None:
     console: list[str] = []
     broken: list[str] = []
 
-    def route(r):
-        u = r.request.url
-        if u.startswith((server.origin + "/", "data:", "blob:", "about:")):
-            r.continue_()
-        else:
-            outside.append(u)
-            r.abort()
+    def block(r):
+        outside.append(r.request.url)
+        r.abort()
 
     page = context.new_page()
-    page.route("**/*", route)
+    # Only requests that leave the book reach Python (a regex is matched by the driver itself):
+    # they are recorded and blocked, so nothing is fetched from outside.
+    page.route(re.compile(rf"^(?!{re.escape(server.origin)}/|data:|blob:|about:)"), block)
     page.on("console", lambda m: m.type == "error" and console.append(m.text))
     page.on("pageerror", lambda e: console.append(f"uncaught: {e}"))
     page.on(
