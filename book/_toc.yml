@@ -4,9 +4,6 @@ parts:
   - caption: Orientation
     chapters:
       - file: notation
-  - caption: Data
-    chapters:
-      - file: data_tables
   - caption: Hopkins 1964
     chapters:
       - file: hopkins2a_phase_plane
@@ -19,6 +16,12 @@ parts:
       - file: ito1_hardware
       - file: ito2_locus
       - file: ito2_locus_cases
+  - caption: Beyond the theses
+    chapters:
+      - file: beyond_backlash
+  - caption: Verdicts
+    chapters:
+      - file: claims
   - caption: API reference
     chapters:
       - file: api/index
@@ -31,6 +34,7 @@ parts:
           - file: api/data
   - caption: Back matter
     chapters:
+      - file: data_tables
       - file: errata
       - file: glossary
       - file: references

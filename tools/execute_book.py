@@ -57,7 +57,10 @@ INPUT_PATHS = ("src", "data", "constraints.txt")
 # {"nlservo": {"execute": "last"}}.
 LAST_PAGES = ("claims",)
 # What a notebook reads beyond src/ and data/ (a change re-executes that notebook only).
-EXTRA_INPUTS = {"errata": ("tests",)}  # errata checks that each equation erratum's test exists
+EXTRA_INPUTS = {
+    "errata": ("tests",),  # errata checks that each equation erratum's test exists
+    "intro": ("book",),  # the landing page counts the words of every chapter (reading times)
+}
 CELL_TIMEOUT = 600  # seconds, as execute.timeout in book/_config.yml
 INLINE_BACKEND = "module://matplotlib_inline.backend_inline"
 ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
@@ -115,7 +118,13 @@ def inputs_digest(root: Path = ROOT, paths=INPUT_PATHS) -> str:
         files = [base] if base.is_file() else sorted(p for p in base.rglob("*") if p.is_file())
         for p in files:
             rel = p.relative_to(root).as_posix()
-            if "__pycache__" in rel or ".egg-info" in rel or p.suffix == ".pyc":
+            if (
+                "__pycache__" in rel
+                or ".egg-info" in rel
+                or p.suffix == ".pyc"
+                or "/_build/" in rel  # the build's own outputs are no input
+                or ".ipynb_checkpoints" in rel
+            ):
                 continue
             h.update(rel.encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
