@@ -177,7 +177,7 @@ async (opts) => {
       if (p && p.getBoundingClientRect().right > vw + 1 && !scrolls(p) && p !== document.body) continue;
       const name = el.tagName.toLowerCase() + (el.id ? '#' + el.id : '')
         + (el.className && typeof el.className === 'string' ? '.' + el.className.trim().split(/\s+/).join('.') : '');
-      res.wide.push(`${name} (right edge ${Math.round(r.right)} px): ${(el.innerText || '').trim().slice(0, 60)}`);
+      res.wide.push(`${name} (right edge ${Math.round(r.right)} px): ${(el.innerText || '').replace(/\s+/g, ' ').trim().slice(0, 60)}`);
       if (res.wide.length >= 5) break;
     }
   }
