@@ -252,7 +252,13 @@ class TimeOptimalResult(ResponseBase):
         return np.diff(self.boundaries)
 
     def _flow(self, u: float) -> AffineFlow:
-        return AffineFlow(self.plant.A, self.plant.B * u)
+        # one flow per control value, built once: AffineFlow solves an eigenvalue problem
+        # and keeps its anchor states (the result is frozen, so its __dict__ holds the cache)
+        flows = self.__dict__.setdefault("_flows", {})
+        flow = flows.get(u)
+        if flow is None:
+            flow = flows[u] = AffineFlow(self.plant.A, self.plant.B * u)
+        return flow
 
     @staticmethod
     def _times(t: float | np.ndarray) -> np.ndarray:
@@ -985,8 +991,11 @@ class SwitchingCurve:
 
     def branch_states(self, sign: int, tau: np.ndarray) -> np.ndarray:
         """Plant states on a branch (``sign`` +1: e > 0, -1: e < 0) at backward times ``tau``."""
-        u = self._branch_u(sign)
-        back = AffineFlow(-self.plant.A, -self.plant.B * u)
+        flows = self.__dict__.setdefault("_back_flows", {})  # built once per branch
+        back = flows.get(sign)
+        if back is None:
+            u = self._branch_u(sign)
+            back = flows[sign] = AffineFlow(-self.plant.A, -self.plant.B * u)
         return back.states(self.x_target, np.atleast_1d(np.asarray(tau, dtype=float)))
 
     def _branch_e_edot(self, sign: int, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

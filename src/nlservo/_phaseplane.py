@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import quad
 from scipy.optimize import brentq
+from scipy.special import beta as beta_function
+from scipy.special import betainc
 
 from ._simulate import Response
 
@@ -143,20 +145,37 @@ def reciprocal_velocity(
     return es[keep], 1.0 / ed[keep]
 
 
-def traversal_time(response: Response, e1: float, e2: float) -> float:
+def traversal_time(
+    response: Response,
+    e1: float,
+    e2: float,
+    *,
+    nodes: int = 48,
+    method: str = "gauss-legendre",
+) -> float:
     """Time to move from ``e1`` to ``e2`` as the integral of ``de / (de/dt)`` (Hopkins Eq. 10).
 
-    The integral is evaluated by adaptive quadrature in ``e`` along the first monotone run of
-    the trajectory; it equals the difference of the crossing times, which the tests check.
-    The integrand has an integrable ``1/sqrt`` singularity at a start from rest and at a
-    turning point; the substitution ``e = e1 + (e2 - e1)(3 s^2 - 2 s^3)`` removes both.
+    The integral is taken in ``e`` along the first monotone run of the trajectory (from
+    ``t = 0`` to the first turning point of ``e``); it equals the difference of the crossing
+    times, which the tests check to rounding.
 
     Parameters
     ----------
     response : Response
-        A simulated step response (:func:`nlservo.simulate`).
+        A simulated step response (:func:`nlservo.simulate`), or any response of the library
+        (:class:`nlservo.TimeOptimalResult`, :class:`nlservo.ChainedResponse`).
     e1, e2 : float
         Start and end of the traversal; both must lie in the first monotone run of ``e``.
+    nodes : int, optional
+        Gauss-Legendre nodes per smooth piece (>= 2; default 48). Only for
+        ``method="gauss-legendre"``.
+    method : {"gauss-legendre", "adaptive"}, optional
+        ``"gauss-legendre"`` (default): the run is cut at the switching instants into pieces
+        on which ``e(t)`` is analytic; on each piece, Gauss-Legendre quadrature in ``e``, the
+        nodes' times found all at once by safeguarded Newton steps on the exact ``e(t)``.
+        ``"adaptive"``: :func:`scipy.integrate.quad` in ``e``, each node's time by Brent's
+        method; it needs no switching instants and serves as an independent check (about a
+        hundred times slower; it assumes ``1/sqrt`` singularities, i.e. ``r = 2`` below).
 
     Returns
     -------
@@ -166,11 +185,30 @@ def traversal_time(response: Response, e1: float, e2: float) -> float:
     Raises
     ------
     ValueError
-        If ``e1`` or ``e2`` lies outside the first monotone run.
+        If ``e1`` or ``e2`` lies outside the first monotone run, ``nodes < 2``, or ``method``
+        is unknown.
+
+    Notes
+    -----
+    The integrand ``1/(de/dt)`` has an integrable ``1/sqrt`` singularity at a start from rest
+    and at a turning point. The substitution ``e = e_a + (e_b - e_a)(3 s^2 - 2 s^3)`` on each
+    piece ``[e_a, e_b]`` makes ``de = 6 (e_b - e_a) s (1 - s) ds`` vanish at both ends, which
+    cancels it; the transformed integrand is analytic on each piece, so the quadrature
+    converges exponentially. A plant of relative degree ``r > 2`` starts from rest with
+    ``e_a - e ~ t^r`` and ``1/(de/dt) ~ (e_a - e)^(1/r - 1)``; the order is read off the
+    response and the piece from rest uses the regularised incomplete beta function
+    ``I_s(r, 2)`` instead. A traversal that starts just short of a rest point (or ends just
+    short of the turning point) is cut at errors whose distances from it grow geometrically.
+
+    What remains is rounding: near a rest ``e(t)`` is flat, so the nodes' times there carry
+    the rounding of ``e`` magnified. On Hopkins' servos (``r = 2``) the area agrees with the
+    crossing times to a few 1e-13 and 48 and 96 nodes agree to about 1e-12; from rest with
+    ``r = 3`` the agreement is about 1e-10.
 
     References
     ----------
-    Hopkins 1964, Eq. 10.
+    Hopkins 1964, Eq. 10 (the time as the area under ``1/(de/dt)`` against ``e``) and Eqs. 8-9;
+    Figs. 29 and 31.
 
     Examples
     --------
@@ -178,9 +216,17 @@ def traversal_time(response: Response, e1: float, e2: float) -> float:
     >>> from nlservo import Saturation, simulate
     >>> resp = simulate(control.tf([1], [1, 2.0, 0]), Saturation(0.5), r=1.0, t_end=15.0)
     >>> T = traversal_time(resp, 1.0, 0.05)
-    >>> bool(abs(T - resp.crossings(0.05, -1)[0]) < 1e-8)
+    >>> bool(abs(T - resp.crossings(0.05, -1)[0]) < 1e-12)
+    True
+    >>> bool(abs(traversal_time(resp, 0.05, 1.0) + T) < 1e-12)  # backwards in time
+    True
+    >>> bool(abs(traversal_time(resp, 1.0, 0.05, method="adaptive") - T) < 1e-9)
     True
     """
+    if method not in ("gauss-legendre", "adaptive"):
+        raise ValueError(f"method must be 'gauss-legendre' or 'adaptive', got {method!r}")
+    if int(nodes) != nodes or int(nodes) < 2:
+        raise ValueError(f"nodes must be an integer >= 2, got {nodes!r}")
     t_a, t_b = _monotone_run(response)
     e_a, e_b = float(response.e_at(t_a)), float(response.e_at(t_b))
     lo, hi = sorted((e_a, e_b))
@@ -188,6 +234,264 @@ def traversal_time(response: Response, e1: float, e2: float) -> float:
         if not (lo - 1e-12 <= float(v) <= hi + 1e-12):
             raise ValueError(f"{name} must lie in the first monotone run [{lo}, {hi}], got {v}")
     e1, e2 = float(e1), float(e2)
+    if method == "adaptive":
+        return _traversal_adaptive(response, e1, e2, t_a, t_b)
+    if e1 == e2:
+        return 0.0
+    direction = 1 if e_b > e_a else -1
+    # a turning point, or the arrival at rest of a time-optimal control, ends the run at rest
+    at_rest = abs(float(response.edot_at(t_b))) <= 1e-9 * abs(e_b - e_a) / max(t_b - t_a, 1e-300)
+    run = _Run(t_a, t_b, e_a, e_b, direction, bool(t_b < response.t_end or at_rest))
+    t1 = _crossing_on_run(response, e1, run)
+    t2 = _crossing_on_run(response, e2, run)
+    if t1 <= t2:
+        return _gauss_legendre(response, t1, t2, e1, e2, run, int(nodes))
+    return -_gauss_legendre(response, t2, t1, e2, e1, run, int(nodes))
+
+
+def _gauss_legendre(
+    response: Response, t_lo: float, t_hi: float, e_lo: float, e_hi: float, run: _Run, nodes: int
+) -> float:
+    """Eq. 10 from ``t_lo`` to ``t_hi`` (``e_lo``, ``e_hi`` there) on the smooth pieces.
+
+    A piece that begins close to a start from rest (or ends close to a turning point), but
+    not on it, has a nearly singular integrand: it is cut at errors whose distances from the
+    rest point grow geometrically (a graded mesh), so that every sub-piece is at least a
+    sixty-fourth of its length away from the branch point.
+    """
+    cuts = _breaks(response)
+    cuts = cuts[(cuts > run.t_a) & (cuts < run.t_b)]
+    tb = np.r_[t_lo, cuts[(cuts > t_lo) & (cuts < t_hi)], t_hi]
+    eb = np.asarray(response.e_at(tb), dtype=float)
+    eb[0], eb[-1] = e_lo, e_hi
+    s, w = np.polynomial.legendre.leggauss(nodes)
+    rule = (0.5 * (s + 1.0), 0.5 * w)
+    first_piece = not np.any(cuts <= t_lo)  # t_lo lies on the run's first smooth piece
+    last_piece = run.turning and not np.any(cuts >= t_hi)
+    order_a = _rest_order(response, run, cuts) if first_piece else 2
+    total = 0.0
+    for k in range(tb.size - 1):
+        u, v, eu, ev = tb[k], tb[k + 1], eb[k], eb[k + 1]
+        inner: list[float] = []
+        if k == 0 and first_piece and u > run.t_a:
+            inner += _graded(run.e_a, eu, ev)
+        if k == tb.size - 2 and last_piece and v < run.t_b:
+            inner += _graded(run.e_b, ev, eu)
+        if not inner:
+            order = order_a if u == run.t_a else 2
+            total += _piece_area(response, u, v, eu, ev, order, rule, run.direction)
+            continue
+        e_in = np.unique(inner)[:: run.direction]  # in the order of the motion
+        frac = (e_in - eu) / (ev - eu)
+        t_in = _newton_times(
+            response,
+            e_in,
+            np.full(e_in.size, u),
+            np.full(e_in.size, v),
+            u + (v - u) * frac,
+            run.direction,
+            v,
+        )
+        ts, es = np.r_[u, t_in, v], np.r_[eu, e_in, ev]
+        for j in range(ts.size - 1):
+            total += _piece_area(
+                response, ts[j], ts[j + 1], es[j], es[j + 1], 2, rule, run.direction
+            )
+    return total
+
+
+def _graded(e_rest: float, e_near: float, e_far: float) -> list[float]:
+    """Errors between ``e_near`` and ``e_far`` at distances ``64^j d`` from ``e_rest``
+    (``d = |e_near - e_rest|``), if ``e_near`` is within 1 % of the piece from the rest."""
+    d, length = abs(e_near - e_rest), abs(e_far - e_near)
+    if d == 0.0 or d >= 0.01 * length:
+        return []
+    sign = 1.0 if e_near > e_rest else -1.0
+    out, dist = [], 64.0 * d
+    while dist < d + length:
+        out.append(e_rest + sign * dist)
+        dist *= 64.0
+    return out
+
+
+def _piece_area(
+    response: Response,
+    u: float,
+    v: float,
+    eu: float,
+    ev: float,
+    order: int,
+    rule: tuple[np.ndarray, np.ndarray],
+    direction: int,
+) -> float:
+    """Gauss-Legendre quadrature of ``de / e'`` on one smooth piece ``[u, v]`` of the run."""
+    s, w = rule
+    span = ev - eu
+    if order == 2:
+        # e = e_u + span (3 s^2 - 2 s^3): de vanishes at both ends of the piece, which cancels
+        # the 1/sqrt singularity of 1/e' at a start from rest or a turning point
+        ramp = 3.0 * s**2 - 2.0 * s**3
+        dramp = None
+    else:
+        # a rest of order r (e - e_u ~ t^r, plant of relative degree r): the regularised
+        # incomplete beta function I_s(r, 2) vanishes to order r, and cancels (e - e_u)^(1/r - 1)
+        ramp = betainc(order, 2, s)
+        dramp = s ** (order - 1) * (1.0 - s) / beta_function(order, 2)
+    e = eu + span * ramp
+    lo, hi = np.full(s.size, u), np.full(s.size, v)
+    t = _newton_times(response, e, lo, hi, lo + (hi - lo) * ramp, direction, v)
+    edot = np.asarray(response.edot_at(t))
+    if dramp is None:
+        return float(np.sum(w * 6.0 * span * s * (1.0 - s) / edot))
+    return float(np.sum(w * span * dramp / edot))
+
+
+def _rest_order(response: Response, run: _Run, cuts: np.ndarray) -> int:
+    """Order ``r`` of the zero of ``e - e_a`` at the start of the run (2 if not at rest).
+
+    From rest, a plant of relative degree ``r`` gives ``e - e_a ~ c t^r``, so
+    ``t e' / (e - e_a) -> r``; it is read at a thousandth of the first smooth piece.
+    """
+    end = float(cuts[0]) if cuts.size else run.t_b
+    h = run.t_a + 1e-3 * (end - run.t_a)
+    de = float(response.e_at(h)) - run.e_a
+    if de == 0.0:
+        return 2
+    r = (h - run.t_a) * float(response.edot_at(h)) / de
+    return int(min(max(round(r), 2), 8))
+
+
+@dataclass(frozen=True)
+class _Run:
+    """The first monotone run of ``e``: ``[t_a, t_b]``, its ends' errors, its direction, and
+    whether it ends at a turning point (else at ``t_end``)."""
+
+    t_a: float
+    t_b: float
+    e_a: float
+    e_b: float
+    direction: int
+    turning: bool
+
+
+def _newton_times(
+    response: Response,
+    e: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    t: np.ndarray,
+    direction: int,
+    t_scale: float,
+) -> np.ndarray:
+    """Times ``t`` in the brackets ``[lo, hi]`` where the exact ``e(t)`` equals ``e``.
+
+    ``e`` is monotone on each bracket (rising for ``direction`` +1, falling for -1); every
+    node takes a Newton step at once, and a step that leaves its bracket is replaced by
+    bisection. Stops when no node moves by more than ``1e-15 max(1, t_scale)``.
+    """
+    if t.size == 0:
+        return t
+    tol = 1e-15 * max(1.0, float(t_scale))
+    with np.errstate(divide="ignore", invalid="ignore"):  # e' = 0 at a rest: bisect there
+        for _ in range(100):
+            f = np.asarray(response.e_at(t), dtype=float) - e
+            lo = np.where(direction * f < 0, t, lo)
+            hi = np.where(direction * f > 0, t, hi)
+            tn = t - f / np.asarray(response.edot_at(t), dtype=float)
+            bad = ~((tn > lo) & (tn < hi))
+            tn[bad] = 0.5 * (lo[bad] + hi[bad])
+            done = np.max(np.abs(tn - t)) < tol
+            t = tn
+            if done:
+                break
+    return t
+
+
+def run_times(response: Response, e: np.ndarray, t_a: float, t_b: float) -> np.ndarray:
+    """Times on a monotone run ``[t_a, t_b]`` of ``e(t)`` where ``e`` takes the values ``e``.
+
+    Vectorised and exact: each value is bracketed by the smooth piece (between switching
+    instants) that holds it, started by regula falsi and refined by safeguarded Newton steps,
+    all values at once. A value beyond an end of the run (by rounding) gets that end.
+
+    Parameters
+    ----------
+    response : Response
+        Any response of the library.
+    e : array_like
+        The errors, within ``[e(t_a), e(t_b)]``.
+    t_a, t_b : float
+        The run; ``e(t)`` must be monotone on it.
+
+    Returns
+    -------
+    ndarray
+        The times, one per error.
+
+    References
+    ----------
+    Hopkins 1964, Eqs. 8-10 (the trajectory as a graph of ``e``).
+
+    Examples
+    --------
+    >>> import control
+    >>> from nlservo import Saturation, simulate
+    >>> resp = simulate(control.tf([1], [1, 2.0, 0]), Saturation(0.5), r=1.0, t_end=15.0)
+    >>> t = run_times(resp, [1.0, 0.5, 0.05], 0.0, 15.0)
+    >>> bool(t[0] == 0.0 and abs(t[2] - resp.crossings(0.05, -1)[0]) < 1e-13)
+    True
+    """
+    ea = np.atleast_1d(np.asarray(e, dtype=float))
+    cuts = _breaks(response)
+    tb = np.r_[t_a, cuts[(cuts > t_a) & (cuts < t_b)], t_b]
+    eb = np.asarray(response.e_at(tb), dtype=float)
+    if eb[-1] == eb[0]:
+        return np.full(ea.size, float(t_a))
+    direction = 1 if eb[-1] > eb[0] else -1
+    k = np.clip(np.searchsorted(direction * eb, direction * ea, side="right") - 1, 0, tb.size - 2)
+    e_lo, e_hi = eb[k], eb[k + 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = np.clip(np.where(e_hi != e_lo, (ea - e_lo) / (e_hi - e_lo), 0.0), 0.0, 1.0)
+    lo, hi = tb[k], tb[k + 1]
+    t = lo + (hi - lo) * frac
+    inner = (frac > 0.0) & (frac < 1.0)
+    t[inner] = _newton_times(
+        response, ea[inner], lo[inner], hi[inner], t[inner], direction, float(t_b)
+    )
+    return t
+
+
+def _breaks(response: object) -> np.ndarray:
+    """Sorted instants where ``e(t)`` is not analytic: the switchings of the response."""
+    events = getattr(response, "events", None)
+    if events is not None:  # the simulator's Response
+        return np.sort(np.array([ev.time for ev in events], dtype=float))
+    switch_times = getattr(response, "switch_times", None)
+    if switch_times is not None:  # TimeOptimalResult: the reversals and the arrival
+        return np.r_[np.asarray(switch_times, dtype=float), float(response.final_time)]
+    parts = getattr(response, "parts", None)
+    if parts is not None:  # ChainedResponse: the joints and each part's own switchings
+        starts = np.asarray(response.starts, dtype=float)
+        inner = [_breaks(p) + a for p, a in zip(parts, starts, strict=True)]
+        return np.unique(np.concatenate([starts[1:], *inner]))
+    return np.zeros(0)
+
+
+def _crossing_on_run(response: Response, e: float, run: _Run) -> float:
+    """The instant of the first monotone run where ``e(t) = e`` (its ends exactly)."""
+    if e == run.e_a:
+        return run.t_a
+    if e == run.e_b:
+        return run.t_b
+    hits = np.asarray(response.crossings(e, run.direction), dtype=float)
+    hits = hits[(hits > run.t_a) & (hits <= run.t_b)]
+    if hits.size:
+        return float(hits[0])
+    return run.t_a if abs(e - run.e_a) <= abs(e - run.e_b) else run.t_b  # beyond an end
+
+
+def _traversal_adaptive(response: Response, e1: float, e2: float, t_a: float, t_b: float) -> float:
+    """Eq. 10 by adaptive quadrature in ``e``, each node's time by Brent's method."""
     span = e2 - e1
 
     def integrand(s: float) -> float:

@@ -32,6 +32,7 @@ from ._elements import Element, HysteresisLimiter, Saturation
 from ._lti import AffineFlow, as_state_space
 from ._metrics import ResponseBase, StepMetrics, step_metrics
 from ._optimal import TimeOptimalResult
+from ._phaseplane import run_times
 from ._response import merge_times
 from ._simulate import Response, simulate
 from ._types import Plant
@@ -606,8 +607,22 @@ def phase_curve(response: object, e: Sequence[float] | np.ndarray) -> np.ndarray
     """``e'`` of a trajectory at the errors ``e``, on its first monotone run (exact).
 
     The run is from ``t = 0`` to the first turning point of ``e`` (a zero of ``e'``), where
-    the trajectory is a graph ``e'(e)``; each ``e`` is located by Brent's method on the exact
-    response.
+    the trajectory is a graph ``e'(e)``. All ``e`` are located at once on the exact response:
+    each is bracketed by the smooth piece (between switching instants) that holds it and
+    refined by safeguarded Newton steps, vectorised over the points.
+
+    Parameters
+    ----------
+    response : Response
+        Any response of the library (:class:`nlservo.Response`,
+        :class:`nlservo.TimeOptimalResult`, :class:`nlservo.ChainedResponse`).
+    e : array_like
+        Errors on the first monotone run.
+
+    Returns
+    -------
+    ndarray
+        ``e'`` at each ``e``.
 
     Raises
     ------
@@ -633,21 +648,9 @@ def phase_curve(response: object, e: Sequence[float] | np.ndarray) -> np.ndarray
     ea = np.atleast_1d(np.asarray(e, dtype=float))
     if np.any(ea < lo - 1e-12) or np.any(ea > hi + 1e-12):
         raise ValueError(f"e must lie in the first monotone run [{lo:.6g}, {hi:.6g}]")
-    out = np.empty(ea.size)
-    for i, val in enumerate(ea):
-
-        def g(t: float, val: float = val) -> float:
-            return float(response.e_at(t)) - val
-
-        ga, gb = g(0.0), g(t_b)
-        if ga == 0.0:
-            t = 0.0
-        elif gb == 0.0 or ga * gb > 0:
-            t = t_b if abs(gb) <= abs(ga) else 0.0
-        else:
-            t = scipy.optimize.brentq(g, 0.0, t_b, xtol=1e-15)
-        out[i] = float(response.edot_at(t))
-    return out
+    if ea.size == 0:
+        return np.zeros(0)
+    return np.asarray(response.edot_at(run_times(response, ea, 0.0, t_b)), dtype=float)
 
 
 def curve_distance(e: np.ndarray, edot_a: np.ndarray, edot_b: np.ndarray) -> dict[str, float]:
