@@ -9,6 +9,7 @@ nlservo's exact switching simulator, and Monte Carlo where the model is exact.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import control
@@ -37,7 +38,7 @@ from nlservo import (
     simulate_random_loop,
     simulate_sampled_loop,
 )
-from nlservo._random_loop import _branch_table, _position
+from nlservo._random_loop import _branch_table, _MarkovInput, _position
 from nlservo.hopkins import rms_error
 
 S1, S2 = 0.12, 0.5
@@ -216,6 +217,55 @@ def test_loop_difference_paired():
     other = simulate_random_loop(p, SAT, **{**kw, "seed": 4})
     with pytest.raises(ValueError, match="same input"):
         nlservo.loop_difference(a, other)
+
+
+def _assert_same_run(a, b):
+    """Every field of two RandomLoopResult equal bit for bit (arrays, dicts, floats)."""
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            assert x.shape == y.shape and np.array_equal(x, y), f.name
+        else:
+            assert x == y, f.name
+
+
+@pytest.mark.parametrize(
+    "inp, halving",
+    [(None, True), (None, False), (GaussianSpectrum("gaussian", 1.0, 1.0), True)],
+)
+def test_random_loop_paired_equals_separate_runs(inp, halving):
+    # several elements stepped in one loop on the same input paths: each result is bit for
+    # bit that of its own run with the same seed (elements with different thresholds, so the
+    # merged branch table is exercised; 3 chains: matmul sizes off the BLAS block sizes)
+    p = control.tf([1], [1, 0.6, 0])
+    els = [HL, SAT, Relay(0.3, hysteresis=0.1), Linear(1.0)]
+    for k in (3, 20):
+        kw = dict(input=inp, dt=0.01, duration=12.0, burn_in=3.0, n_chains=k, halving=halving)
+        runs = simulate_random_loop(p, els, seed=5, **kw)
+        assert isinstance(runs, tuple) and len(runs) == len(els)
+        for el, run in zip(els, runs, strict=True):
+            _assert_same_run(run, simulate_random_loop(p, el, seed=5, **kw))
+        assert len({r.sigma_e for r in runs}) == len(els)  # the elements really differ
+        _assert_same_run(simulate_random_loop(p, (SAT,), seed=5, **kw)[0], runs[1])
+    d, se = nlservo.loop_difference(*runs[:2])
+    assert se > 0 and d == pytest.approx(runs[0].sigma_e - runs[1].sigma_e, rel=1e-14)
+    for bad in ([], [HL, "sat"], SAT.level):
+        with pytest.raises(ValueError, match="element"):
+            simulate_random_loop(p, bad, **kw)
+
+
+@pytest.mark.parametrize("kind", ["first_order", "second_order"])
+def test_markov_input_block_draws_equal_step_draws(kind):
+    # the input noise drawn in blocks of steps: the same samples, bit for bit, as one draw per
+    # step, and a generator passed in is left in the same state (1100 steps: a partial block)
+    sp = GaussianSpectrum(kind, 1.0, 0.7)
+    g_step, g_block = np.random.default_rng(8), np.random.default_rng(8)
+    by_step = _MarkovInput(sp, 0.01, 5, g_step)
+    by_block = _MarkovInput(sp, 0.01, 5, g_block, n_steps=1100)
+    a = np.array([by_step.next() for _ in range(1100)])
+    b = np.array([by_block.next() for _ in range(1100)])
+    assert np.array_equal(a, b) and np.array_equal(by_step.state, by_block.state)
+    assert g_step.random() == g_block.random()
 
 
 def test_branch_probability_outside_band_and_symmetry():

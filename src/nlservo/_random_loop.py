@@ -9,6 +9,7 @@ compares two element choices on the same input path.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -199,10 +200,28 @@ def simulate_sampled_loop(
 
 
 class _MarkovInput:
-    """Exact sampling, step by step, of first- and second-order Gaussian inputs (many chains)."""
+    """Exact sampling, step by step, of first- and second-order Gaussian inputs (many chains).
 
-    def __init__(self, sp: GaussianSpectrum, dt: float, k: int, rng: np.random.Generator):
+    With ``n_steps`` (the number of :meth:`next` calls to come) the driving noise is drawn in
+    blocks of steps instead of one call per step: the same numbers from the generator (it fills
+    a block in the order of the separate draws), and never more than ``n_steps`` steps of it, so
+    a generator passed in is left in the same state.
+    """
+
+    _BLOCK = 512
+
+    def __init__(
+        self,
+        sp: GaussianSpectrum,
+        dt: float,
+        k: int,
+        rng: np.random.Generator,
+        n_steps: int | None = None,
+    ):
         self.rng, self.k = rng, k
+        self._left = n_steps  # steps of noise not yet drawn (None: draw at every step)
+        self._noise = np.empty((0, k, 1))
+        self._i = 0
         wc, s = sp.bandwidth, sp.sigma
         if sp.kind == "first_order":
             Ac = np.array([[-wc]])
@@ -219,8 +238,20 @@ class _MarkovInput:
 
     def next(self) -> np.ndarray:
         r = self.state[:, -1].copy()
-        w = self.rng.standard_normal((self.k, self.F.shape[0]))
-        self.state = self.state @ self.F.T + w @ self.Lq.T
+        if self._left is None:
+            w = self.rng.standard_normal((self.k, self.F.shape[0]))
+            self.state = self.state @ self.F.T + w @ self.Lq.T
+            return r
+        if self._i == self._noise.shape[0]:
+            b = min(self._BLOCK, self._left)
+            if b <= 0:
+                raise RuntimeError("_MarkovInput: more steps than n_steps")  # pragma: no cover
+            # one (k, d) @ Lq.T product per step, as in the step-by-step draw
+            self._noise = self.rng.standard_normal((b, self.k, self.F.shape[0])) @ self.Lq.T
+            self._left -= b
+            self._i = 0
+        self.state = self.state @ self.F.T + self._noise[self._i]
+        self._i += 1
         return r
 
 
@@ -460,9 +491,40 @@ class _Accumulator:
             self.band_h += np.count_nonzero(inb & (code != lin), axis=0)
 
 
+def _union_tables(
+    elements: Sequence[Element],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Next-branch tables of several elements merged into one, on the union of their thresholds.
+
+    Element ``j``'s branches are the states ``first[j] ... first[j] + n_j - 1`` of the merged
+    table; its position on its own threshold line is a function of the position on the union
+    line (its thresholds are a subset), so ``table[state, union position]`` reproduces each
+    element's own ``_branch_table`` exactly. Returns ``(thresholds, table, gains, offsets,
+    first)``.
+    """
+    parts = [_branch_table(el) for el in elements]
+    t = np.array(sorted({float(v) for tj, *_ in parts for v in tj}), dtype=float)
+    if t.size:
+        inner = [(t[i] + t[i + 1]) / 2 for i in range(t.size - 1)]
+        rep = [t[0] - 1.0]
+        for i in range(t.size):
+            rep.append(t[i])
+            rep.append(inner[i] if i < t.size - 1 else t[-1] + 1.0)
+    else:
+        rep = [0.0]
+    rep = np.array(rep)
+    first = np.cumsum([0] + [tab.shape[0] for _, tab, _, _ in parts])[:-1]
+    table = np.concatenate(
+        [f + tab[:, _position(tj, rep)] for f, (tj, tab, _, _) in zip(first, parts, strict=True)]
+    )
+    gains = np.concatenate([g for _, _, g, _ in parts])
+    offs = np.concatenate([o for _, _, _, o in parts])
+    return t, table, gains, offs, first
+
+
 def simulate_random_loop(
     plant: Plant,
-    element: Element,
+    element: Element | Sequence[Element],
     *,
     input: GaussianSpectrum | None = None,  # noqa: A002
     dt: float = 0.01,
@@ -471,7 +533,7 @@ def simulate_random_loop(
     n_chains: int = 100,
     halving: bool = True,
     seed: int | np.random.Generator = 0,
-) -> RandomLoopResult:
+) -> RandomLoopResult | tuple[RandomLoopResult, ...]:
     """Simulate the loop of Fig. 41 with a stationary Gaussian input and measure the rms error.
 
     Many independent realisations run side by side (vectorised over realisations, stepped in
@@ -485,7 +547,10 @@ def simulate_random_loop(
     ----------
     plant : control.TransferFunction or control.StateSpace
         Strictly proper SISO plant, e.g. ``control.tf([1], [1, 2 * zeta, 0])``.
-    element : Element
+    element : Element or sequence of Element
+        The element, or several elements to compare on the same input paths: they are stepped
+        together in one loop (one input generation, one pass), and each result is bit for bit
+        the one a separate call with the same seed gives.
     input : GaussianSpectrum, optional
         Input process (default :data:`EQ30`, Hopkins' Eq. 30).
     dt : float
@@ -502,7 +567,8 @@ def simulate_random_loop(
 
     Returns
     -------
-    RandomLoopResult
+    RandomLoopResult or tuple of RandomLoopResult
+        One result per element (a tuple, in order, when ``element`` is a sequence).
 
     References
     ----------
@@ -510,14 +576,24 @@ def simulate_random_loop(
 
     Examples
     --------
-    >>> from nlservo import Linear
+    >>> from nlservo import Linear, Saturation
     >>> from nlservo.hopkins import rms_error
     >>> import control
-    >>> res = simulate_random_loop(control.tf([1], [1, 2.0, 0]), Linear(1.0), dt=0.02,
-    ...                            duration=100.0, burn_in=20.0, n_chains=20, seed=1)
+    >>> p = control.tf([1], [1, 2.0, 0])
+    >>> kw = dict(dt=0.02, duration=100.0, burn_in=20.0, n_chains=20, seed=1)
+    >>> res = simulate_random_loop(p, Linear(1.0), **kw)
     >>> abs(res.sigma_e - rms_error(1.0, 1.0)) < 4 * res.sigma_e_se + 0.01
     True
+    >>> lin, sat = simulate_random_loop(p, [Linear(1.0), Saturation(0.5)], **kw)
+    >>> lin.sigma_e == res.sigma_e and sat.sigma_e > lin.sigma_e
+    True
     """
+    single = isinstance(element, Element)
+    elements = (element,) if single else tuple(element) if isinstance(element, list | tuple) else ()
+    if not elements or not all(isinstance(el, Element) for el in elements):
+        raise ValueError(
+            f"element must be an Element or a non-empty list or tuple of Elements, got {element!r}"
+        )
     ss = as_state_space(plant)
     sp = _check_input(input)
     dt = _check_dt(dt, ss.A, ss.B, ss.C, sp.bandwidth)
@@ -531,6 +607,7 @@ def simulate_random_loop(
     if isinstance(n_chains, bool) or not isinstance(n_chains, int | np.integer) or n_chains < 2:
         raise ValueError(f"n_chains must be an integer >= 2, got {n_chains!r}")
     k = int(n_chains)
+    m = len(elements)
     rng = as_generator(seed)
     n_burn = int(round(burn_in / dt))
     n_keep = int(round(duration / dt))
@@ -542,14 +619,25 @@ def simulate_random_loop(
     Phi, Gam = _discretise(ss.A, ss.B, dt)
     Phi2, Gam2 = _discretise(ss.A, ss.B, 2 * dt)
     C = ss.C
-    t_thr, table, gains, offs = _branch_table(element)
-    names = list(element.branches)
-    band = None
-    if isinstance(element, HysteresisLimiter):
-        band = (element.dropout, element.level, names.index("linear"))
+    t_thr, table, gains, offs, first = _union_tables(elements)
+    names = [list(el.branches) for el in elements]
+    bands = [
+        (el.dropout, el.level, names[j].index("linear"))
+        if isinstance(el, HysteresisLimiter)
+        else None
+        for j, el in enumerate(elements)
+    ]
+
+    def initial_codes(e: np.ndarray) -> np.ndarray:
+        return np.array(
+            [
+                [first[j] + names[j].index(el.initial_branch(float(v))) for v in e[j]]
+                for j, el in enumerate(elements)
+            ]
+        )
 
     if sp.kind in ("first_order", "second_order"):
-        src = _MarkovInput(sp, dt, k, rng)
+        src = _MarkovInput(sp, dt, k, rng, n_steps=n_tot)
         pre = None
     else:
         if k * n_tot > 50_000_000:
@@ -559,57 +647,99 @@ def simulate_random_loop(
             )
         pre = sp.sample(n_tot, dt, n_chains=k, seed=rng)
 
-    x = np.zeros((k, ss.order))
-    x2 = np.zeros((k, ss.order))
+    # element j's chains are x[j]: stacked on a leading axis, so every matmul is the per-element
+    # (k, n) product of a single run (bit for bit) and the elementwise steps are shared
+    x = np.zeros((m, k, ss.order))
+    x2 = np.zeros((m, k, ss.order))
     code = code2 = None
-    fine, coarse = _Accumulator(k, len(names)), _Accumulator(k, len(names))
+    fine = [_Accumulator(k, len(nm)) for nm in names]
+    coarse = [_Accumulator(k, len(nm)) for nm in names]
     block = 512
-    buf_e = np.empty((block, k))
-    buf_u = np.empty((block, k))
-    buf_c = np.empty((block, k), dtype=np.intp)
+    buf_e = np.empty((m, block, k))
+    buf_u = np.empty((m, block, k))
+    buf_c = np.empty((m, block, k), dtype=np.intp)
     buf_r = np.empty((block, k))
-    cb_e = np.empty((block // 2, k))
-    cb_u = np.empty((block // 2, k))
-    cb_c = np.empty((block // 2, k), dtype=np.intp)
-    rec_e = np.empty(n_keep)
+    cb_e = np.empty((m, block // 2, k))
+    cb_u = np.empty((m, block // 2, k))
+    cb_c = np.empty((m, block // 2, k), dtype=np.intp)
+    rec_e = np.empty((m, n_keep))
     rec_r = np.empty(n_keep)
     bi = cj = 0
     for step in range(n_tot):
         r = src.next() if pre is None else pre[:, step]
         e = r - x @ C
         if code is None:
-            code = np.array([names.index(element.initial_branch(float(v))) for v in e])
+            code = initial_codes(e)
         code = table[code, _position(t_thr, e)]
         u = gains[code] * e + offs[code]
-        x = x @ Phi.T + u[:, None] * Gam
+        x = x @ Phi.T + u[..., None] * Gam
         if halving and step % 2 == 0:
             e2 = r - x2 @ C
             if code2 is None:
-                code2 = np.array([names.index(element.initial_branch(float(v))) for v in e2])
+                code2 = initial_codes(e2)
             code2 = table[code2, _position(t_thr, e2)]
             u2 = gains[code2] * e2 + offs[code2]
-            x2 = x2 @ Phi2.T + u2[:, None] * Gam2
+            x2 = x2 @ Phi2.T + u2[..., None] * Gam2
         if step >= n_burn:
             i = step - n_burn
-            rec_e[i], rec_r[i] = e[0], r[0]
-            buf_e[bi], buf_u[bi], buf_c[bi], buf_r[bi] = e, u, code, r
+            buf_e[:, bi], buf_u[:, bi], buf_c[:, bi], buf_r[bi] = e, u, code, r
             bi += 1
             if halving and step % 2 == 0:
-                cb_e[cj], cb_u[cj], cb_c[cj] = e2, u2, code2
+                cb_e[:, cj], cb_u[:, cj], cb_c[:, cj] = e2, u2, code2
                 cj += 1
             if bi == block or step == n_tot - 1:
-                fine.add(buf_e[:bi], buf_u[:bi], buf_c[:bi], band, buf_r[:bi])
-                if halving and cj:
-                    coarse.add(cb_e[:cj], cb_u[:cj], cb_c[:cj], band)
+                rec_e[:, i + 1 - bi : i + 1], rec_r[i + 1 - bi : i + 1] = (
+                    buf_e[:, :bi, 0],
+                    buf_r[:bi, 0],
+                )
+                for j in range(m):
+                    fine[j].add(
+                        buf_e[j, :bi], buf_u[j, :bi], buf_c[j, :bi] - first[j], bands[j], buf_r[:bi]
+                    )
+                    if halving and cj:
+                        coarse[j].add(cb_e[j, :cj], cb_u[j, :cj], cb_c[j, :cj] - first[j], bands[j])
                 bi = cj = 0
 
+    results = tuple(
+        _loop_result(
+            fine[j],
+            coarse[j] if halving else None,
+            names[j],
+            bands[j],
+            dt=dt,
+            n_keep=n_keep,
+            n_burn=n_burn,
+            input=sp,
+            e_path=rec_e[j],
+            r_path=rec_r.copy(),
+        )
+        for j in range(m)
+    )
+    return results[0] if single else results
+
+
+def _loop_result(
+    fine: _Accumulator,
+    coarse: _Accumulator | None,
+    names: list[str],
+    band: tuple | None,
+    *,
+    dt: float,
+    n_keep: int,
+    n_burn: int,
+    input: GaussianSpectrum,  # noqa: A002
+    e_path: np.ndarray,
+    r_path: np.ndarray,
+) -> RandomLoopResult:
+    """The statistics of one element's run from its accumulated sums."""
+    k = fine.e2.size
     ms = fine.e2 / fine.n  # per-chain mean squares
     m_ms, se_ms = _mean_se(ms)
     sig = math.sqrt(m_ms)
     sig_se = se_ms / (2 * sig)
     tq = float(scipy.stats.t.ppf(0.975, k - 1))
     sc = dsc = dsc_se = None
-    if halving:
+    if coarse is not None:
         ms2 = coarse.e2 / coarse.n
         sc = math.sqrt(ms2.mean())
         dsc = sc - sig
@@ -639,11 +769,11 @@ def simulate_random_loop(
         duration=n_keep * dt,
         burn_in=n_burn * dt,
         n_chains=k,
-        input=sp,
+        input=input,
         t=dt * np.arange(n_keep),
-        e_path=rec_e,
-        r_path=rec_r,
+        e_path=e_path,
+        r_path=r_path,
         chain_mean_square=ms,
-        chain_mean_square_coarse=(coarse.e2 / coarse.n) if halving else None,
+        chain_mean_square_coarse=(coarse.e2 / coarse.n) if coarse is not None else None,
         chain_input_mean_square=fine.r2 / fine.n,
     )
