@@ -217,3 +217,10 @@ def test_oscillation_accepts_piecewise_elements():
     assert ex.frequency == pytest.approx(ex_ref.frequency, rel=1e-9)
     with pytest.raises(ValueError, match="applies to relays"):
         oscillation(plant, drawn, method="locus")
+
+
+def test_keq_function_dispatches_to_the_closed_form():
+    from nlservo import keq
+
+    assert keq(SAT_DZ, 0.7) == SAT_DZ.keq(0.7)
+    np.testing.assert_array_equal(keq(SAT_DZ, [0.2, 1.0]), [SAT_DZ.keq(0.2), SAT_DZ.keq(1.0)])

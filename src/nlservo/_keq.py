@@ -47,6 +47,7 @@ import scipy.special
 import scipy.stats
 
 from ._elements import Element, HysteresisLimiter, Linear, Saturation
+from ._piecewise import PiecewiseLinear
 from ._random_process import GaussianSpectrum
 from ._validate import one_of, positive_array
 
@@ -525,6 +526,8 @@ def _band_held_excess(x1: float, x2: float, b1: float, b2: float) -> float:
 def _keq_scalar(element: Element, s: float, split: str, sampling_step: float = 0.0) -> float:
     if isinstance(element, Linear):
         return abs(element.gain)
+    if isinstance(element, PiecewiseLinear):  # any drawn characteristic: closed form
+        return element.keq(s)
     el = _hopkins_element(element, "keq")
     if isinstance(el, Saturation):
         return el.slope * math.sqrt(_saturation_ratio_sq(el.corner / s))
@@ -546,9 +549,11 @@ def keq(
 
     Parameters
     ----------
-    element : HysteresisLimiter, Saturation or Linear
+    element : HysteresisLimiter, Saturation, PiecewiseLinear or Linear
         ``HysteresisLimiter(S2, S1)`` is Hopkins' compensated element (Eqs. 12-24),
-        ``Saturation(S2)`` the uncompensated one (Eqs. 25-28; any slope).
+        ``Saturation(S2)`` the uncompensated one (Eqs. 25-28; any slope); a
+        :class:`~nlservo.PiecewiseLinear` characteristic has the closed form of
+        :meth:`nlservo.PiecewiseLinear.keq`.
     sigma : float or array_like
         Input rms value(s), > 0 (the limit ``sigma -> 0`` is the slope of the linear part).
     split : {"hopkins", "first_order"}
