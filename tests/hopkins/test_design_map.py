@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from nlservo import HysteresisLimiter, simulate
 from nlservo.hopkins import (
     design_map,
+    hopkins_plant,
     phase_plane_construction,
 )
 
@@ -50,3 +52,17 @@ def test_design_for_servo_matches_normalised_design():
     assert d.gain > 1.0
     with pytest.raises(ValueError, match="step"):
         design_for_servo(10.0, 0.8, 2.0, 1.0, 0.2)
+
+
+def test_design_map_overshoot_at_design_is_the_simulated_one():
+    # the row's design cell reuses its own compensated response; every cell of the row
+    # equals the response simulated here with the row's setting, to the last bit
+    dm = design_map([0.8, 1.2], [0.6, 1.0, 1.5], settling="settled")
+    for i, zeta in enumerate(dm.zetas):
+        ok = np.flatnonzero(dm.feasible[i])
+        d_row = float(dm.dropout[i, ok[-1]])
+        for j in ok:
+            el = HysteresisLimiter(0.5, d_row)
+            m = simulate(hopkins_plant(zeta), el, r=dm.e0s[j]).metrics(0.05)
+            assert dm.overshoot_at_design[i, j] == m.overshoot
+        assert abs(dm.overshoot_at_design[i, ok[-1]] - 0.05) < 1e-7

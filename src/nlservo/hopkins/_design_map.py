@@ -148,6 +148,7 @@ def design_map(
     reason = np.full(shape, "", dtype=object)
     for i, zeta in enumerate(z):
         plant = hopkins_plant(zeta)
+        os_c = np.zeros(e.size)  # overshoot of each cell's compensated response
         for j, e0 in enumerate(e):
             if e0 <= level:
                 reason[i, j] = f"e0 = {e0:g} <= level {level:g}: the amplifier never saturates"
@@ -178,12 +179,16 @@ def design_map(
             mc = _step_metrics(plant, HysteresisLimiter(level, d), e0, band)
             ts_u[i, j] = _ts(mu, settling)
             ts_c[i, j] = _ts(mc, settling)
+            os_c[j] = mc.overshoot
         # one setting for the whole row: the dropout designed for the largest feasible step
         ok = np.flatnonzero(reason[i] == "")
         if ok.size:
             d_row = drop[i, ok[-1]]
             for j, e0 in enumerate(e):
                 if reason[i, j] == "":
+                    if drop[i, j] == d_row:  # the same response as the design's own (mc)
+                        os_design[i, j] = os_c[j]
+                        continue
                     m = _step_metrics(plant, HysteresisLimiter(level, d_row), e0, band)
                     os_design[i, j] = m.overshoot
     mask = reason != ""
