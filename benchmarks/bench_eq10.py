@@ -3,7 +3,8 @@
 Workload: the areas of Hopkins' Figs. 29 and 31 (zeta = 1 and 0.5, steps 1.0 and 0.8, the
 saturated servo, the compensated one with the thesis' dropout and the time-optimal one,
 from the step down to the band 0.05), and the phase curve e'(e) of the third-order plant of
-Eq. 11 on 301 errors (Fig. 32). Methods, side by side in one run:
+Eq. 11 on 301 errors (Fig. 32), for the compensated servo and the time-optimal control.
+Methods, side by side in one run:
 
 * ``gauss-legendre``: ``nlservo.traversal_time`` (Gauss-Legendre on the smooth pieces, the
   nodes' times by vectorised Newton steps);
@@ -86,17 +87,18 @@ def main() -> dict:
         err = float(np.max(np.abs(np.array(a) - cross)))
         print(f"{'Eq. 10, 12 areas':28s} {name:15s} {t:10.4f} {t / t_gl:8.1f} {err:10.1e}")
     plant3 = control.tf([0.56], [1, 3.3, 2.52, 0])
-    resp3 = simulate(plant3, HysteresisLimiter(LEVEL, 0.125), r=1.0)
     e = np.linspace(0.0, 0.2, 301)
-    t_vec, c_vec = best_of(lambda: phase_curve(resp3, e))
-    t_br, c_br = best_of(lambda: brent_curve(resp3, e), 1)
-    dev = float(np.max(np.abs(c_vec - c_br)))
-    print(
-        f"{'phase curve, 301 errors':28s} {'vectorised':15s} {t_vec:10.4f} {1.0:8.1f} {0.0:10.1e}"
-    )
-    print(
-        f"{'phase curve, 301 errors':28s} {'brent per point':15s} {t_br:10.4f} {t_br / t_vec:8.1f} {dev:10.1e}"
-    )
+    ratios = []
+    for name, resp3 in (
+        ("phase curve, simulate", simulate(plant3, HysteresisLimiter(LEVEL, 0.125), r=1.0)),
+        ("phase curve, time-optimal", time_optimal(plant3, LEVEL, 1.0)),
+    ):
+        t_vec, c_vec = best_of(lambda resp3=resp3: phase_curve(resp3, e))
+        t_br, c_br = best_of(lambda resp3=resp3: brent_curve(resp3, e), 1)
+        dev = float(np.max(np.abs(c_vec - c_br)))
+        print(f"{name:28s} {'vectorised':15s} {t_vec:10.4f} {1.0:8.1f} {0.0:10.1e}")
+        print(f"{name:28s} {'brent per point':15s} {t_br:10.4f} {t_br / t_vec:8.1f} {dev:10.1e}")
+        ratios.append(t_br / t_vec)
     print("\nratio = time / time of the library's method.")
     return {
         "eq10 adaptive/gauss-legendre": t_ad / t_gl,

@@ -174,8 +174,8 @@ def traversal_time(
         on which ``e(t)`` is analytic; on each piece, Gauss-Legendre quadrature in ``e``, the
         nodes' times found all at once by safeguarded Newton steps on the exact ``e(t)``.
         ``"adaptive"``: :func:`scipy.integrate.quad` in ``e``, each node's time by Brent's
-        method; it needs no switching instants and serves as an independent check (about a
-        hundred times slower; it assumes ``1/sqrt`` singularities, i.e. ``r = 2`` below).
+        method; it needs no switching instants and serves as an independent check (about ten
+        times slower; it assumes ``1/sqrt`` singularities, i.e. ``r = 2`` below).
 
     Returns
     -------
