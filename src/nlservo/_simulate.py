@@ -650,6 +650,7 @@ def _error_evaluator(loop: _Loop, flow: AffineFlow, branch: str, x0: np.ndarray)
         key = tau.tobytes()
         if last[0] != key:
             xs = flow.search_states(x0, tau)
+            xs[tau == 0.0] = x0  # the start is x0 exactly: a threshold test at 0 reads no rounding
             xd = flow.derivative(xs)
             last[0], last[1] = key, (e0 - xs @ c, -(xd @ c), -(xd @ cm))
         return last[1]
@@ -674,7 +675,9 @@ def _rate_evaluator(loop: _Loop, flow: AffineFlow, branch: str, x0: np.ndarray):
     cb = float(c @ flow.b)
 
     def evaluate(tau: np.ndarray):
-        xd = flow.derivative(flow.states(x0, tau))
+        xs = flow.states(x0, tau)
+        xs[tau == 0.0] = x0  # the start is x0 exactly
+        xd = flow.derivative(xs)
         return -(xd @ c), -(xd @ cm), -(xd @ cmm)
 
     def scalar(tau: float) -> tuple[float, float]:
