@@ -38,7 +38,7 @@ from nlservo import (
     simulate_random_loop,
     simulate_sampled_loop,
 )
-from nlservo._random_loop import _branch_table, _MarkovInput, _position
+from nlservo._random_loop import _branch_table, _MarkovInput, _position, _search_thresholds
 from nlservo.hopkins import rms_error
 
 S1, S2 = 0.12, 0.5
@@ -252,6 +252,20 @@ def test_random_loop_paired_equals_separate_runs(inp, halving):
     for bad in ([], [HL, "sat"], SAT.level):
         with pytest.raises(ValueError, match="element"):
             simulate_random_loop(p, bad, **kw)
+
+
+def test_search_thresholds_give_the_branch_positions():
+    # one left search in the merged thresholds counts t < e plus t <= e exactly: at the
+    # thresholds, one ulp either side, beyond the ends, and for an element without thresholds
+    for el in (HL, SAT, Relay(0.3, hysteresis=0.1, deadzone=0.2), Linear(1.0)):
+        t = _branch_table(el)[0]
+        e = np.concatenate(
+            [t, np.nextafter(t, np.inf), np.nextafter(t, -np.inf), [-9.0, -0.3, 0.0, 0.07, 9.0]]
+        )
+        e = np.concatenate([e, np.random.default_rng(1).uniform(-1, 1, 200)])
+        np.testing.assert_array_equal(
+            np.searchsorted(_search_thresholds(t), e), _position(t, e), err_msg=repr(el)
+        )
 
 
 @pytest.mark.parametrize("kind", ["first_order", "second_order"])

@@ -68,6 +68,15 @@ def _position(t: np.ndarray, e: np.ndarray) -> np.ndarray:
     return np.searchsorted(t, e, side="left") + np.searchsorted(t, e, side="right")
 
 
+def _search_thresholds(t: np.ndarray) -> np.ndarray:
+    """``s`` with ``np.searchsorted(s, e) == _position(t, e)``: one search instead of two.
+
+    ``_position`` counts ``t < e`` plus ``t <= e``; ``t <= e`` exactly when the double just
+    below ``t`` is ``< e``, so both counts are one left search in ``t`` merged with those.
+    """
+    return np.sort(np.concatenate([t, np.nextafter(t, -np.inf)]))
+
+
 def _discretise(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold transition ``x+ = Phi x + Gamma u`` over ``dt``."""
     n = A.shape[0]
@@ -647,6 +656,9 @@ def simulate_random_loop(
             )
         pre = sp.sample(n_tot, dt, n_chains=k, seed=rng)
 
+    t_pos = _search_thresholds(t_thr)
+    flat, ncol = table.ravel(), table.shape[1]  # the merged table, indexed state * ncol + position
+    n_x = ss.order
     # element j's chains are x[j]: stacked on a leading axis, so every matmul is the per-element
     # (k, n) product of a single run (bit for bit) and the elementwise steps are shared
     x = np.zeros((m, k, ss.order))
@@ -670,16 +682,20 @@ def simulate_random_loop(
         e = r - x @ C
         if code is None:
             code = initial_codes(e)
-        code = table[code, _position(t_thr, e)]
+        code = flat.take(code * ncol + np.searchsorted(t_pos, e))
         u = gains[code] * e + offs[code]
-        x = x @ Phi.T + u[..., None] * Gam
+        x = x @ Phi.T
+        for j in range(n_x):  # += u * Gam by columns: the broadcast product is slow for small n
+            x[..., j] += u * Gam[j]
         if halving and step % 2 == 0:
             e2 = r - x2 @ C
             if code2 is None:
                 code2 = initial_codes(e2)
-            code2 = table[code2, _position(t_thr, e2)]
+            code2 = flat.take(code2 * ncol + np.searchsorted(t_pos, e2))
             u2 = gains[code2] * e2 + offs[code2]
-            x2 = x2 @ Phi2.T + u2[..., None] * Gam2
+            x2 = x2 @ Phi2.T
+            for j in range(n_x):
+                x2[..., j] += u2 * Gam2[j]
         if step >= n_burn:
             i = step - n_burn
             buf_e[:, bi], buf_u[:, bi], buf_c[:, bi], buf_r[bi] = e, u, code, r
