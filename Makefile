@@ -46,9 +46,11 @@ book: $(STAMP)
 	$(NB_ENV) $(BIN)/jupyter-book build book --config $(BUILD)/_config.yml --warningiserror --nitpick --keep-going
 
 # Unit, property and doctests on two workers; tests/test_notebooks.py executes every notebook
-# (into the same cache, so a following `make book` executes nothing).
+# (into the same cache, so a following `make book` executes nothing). It is collected first
+# (tests/conftest.py) and --no-loadscope-reorder keeps it first: one worker starts the notebooks
+# (two kernels) at once while the other runs the rest.
 test: $(STAMP)
-	$(BIN)/python -m pytest -p no:cacheprovider -n 2 --dist loadfile
+	$(BIN)/python -m pytest -p no:cacheprovider -n 2 --dist loadfile --no-loadscope-reorder
 
 # Needs a built book (make book) and Debian's chromium (apt-get install -y chromium).
 check-book: $(STAMP)
