@@ -56,6 +56,10 @@ __all__ = [
     "ito_plant",
 ]
 
+# The internal interface nlservo._oscillation builds on (not re-exported by nlservo):
+# LocusKernels (the kernels of a plant), two_switching_locus and four_switching_locus,
+# saturation_segments (the saturation input over a period) and first_root.
+
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 _SINGULAR_BAND = 5e-6  # |pi - (beta1 + beta2)| below which the thesis' limit (Eq. 144) is used
@@ -192,7 +196,7 @@ def _kernels_expm(
     return out
 
 
-class _Kernels:
+class LocusKernels:
     def __init__(self, plant: Plant, T: float, method: str) -> None:
         self.ss = as_state_space(plant)
         self.T = positive("T", T)
@@ -250,7 +254,7 @@ def _ratio_sin(n: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 # --------------------------------------------------------------------------------------------
 # modified frequency response
-def _two_switching(ker: _Kernels, lam: np.ndarray, beta: np.ndarray) -> np.ndarray:
+def two_switching_locus(ker: LocusKernels, lam: np.ndarray, beta: np.ndarray) -> np.ndarray:
     x = 2.0 * beta
     (SR, SIx, _), (_, SI0, _), (_, _, dpi) = ker.many(
         lam, x, np.zeros_like(x), np.full_like(x, _PI)
@@ -266,7 +270,9 @@ def _two_switching(ker: _Kernels, lam: np.ndarray, beta: np.ndarray) -> np.ndarr
     return re + 1j * im
 
 
-def _four_switching(ker: _Kernels, lam: np.ndarray, b1: np.ndarray, b2: np.ndarray) -> np.ndarray:
+def four_switching_locus(
+    ker: LocusKernels, lam: np.ndarray, b1: np.ndarray, b2: np.ndarray
+) -> np.ndarray:
     sig, d = b1 + b2, b1 - b2
     lam, b1, b2, sig, d = np.broadcast_arrays(lam, b1, b2, sig, d)
     k1, k2, k3, k4, k0 = ker.many(lam, 2 * b1, 2 * b2, _PI - sig, _PI - d, np.zeros_like(sig))
@@ -290,7 +296,7 @@ def _four_switching(ker: _Kernels, lam: np.ndarray, b1: np.ndarray, b2: np.ndarr
     return re + 1j * im
 
 
-def _saturation_segments(beta: float, level: float = 1.0) -> list[InputSegment]:
+def saturation_segments(beta: float, level: float = 1.0) -> list[InputSegment]:
     """Clipped cosine of unit slope and corner: +1 for |theta| < beta, cos(theta)/cos(beta) ..."""
     cb = math.cos(beta)
     return [
@@ -310,7 +316,7 @@ def _saturation_expm(ss: StateSpaceData, omega: np.ndarray, beta: np.ndarray) ->
     out = np.empty(omega.shape, dtype=complex)
     for b in np.unique(beta):
         sel = beta == b
-        segs = _saturation_segments(float(b))
+        segs = saturation_segments(float(b))
         th = np.broadcast_to(np.array([-b, b]), (np.count_nonzero(sel), 2))
         y, _, _ = periodic_ac_response(ss, omega[sel], segs, th)
         S1, S2 = y[:, 0], y[:, 1]
@@ -568,10 +574,10 @@ def modified_frequency_response(
             raise ValueError(f"method must be 'auto', 'closed', 'expm' or 'series', got {method!r}")
         ss = as_state_space(plant)
         return _saturation_expm(ss, (lam_b / T).astype(float), beta_b.astype(float))
-    ker = _Kernels(plant, T, method)
+    ker = LocusKernels(plant, T, method)
     if b2_b is None:
-        return _two_switching(ker, lam_b.astype(float), beta_b.astype(float))
-    return _four_switching(ker, lam_b.astype(float), beta_b.astype(float), b2_b.astype(float))
+        return two_switching_locus(ker, lam_b.astype(float), beta_b.astype(float))
+    return four_switching_locus(ker, lam_b.astype(float), beta_b.astype(float), b2_b.astype(float))
 
 
 # --------------------------------------------------------------------------------------------
@@ -878,7 +884,7 @@ def two_switching_relations(
     return D, off
 
 
-def _first_root(f, lo: float, hi: float, num: int = 400) -> float | None:
+def first_root(f, lo: float, hi: float, num: int = 400) -> float | None:
     grid = np.geomspace(lo, hi, num)
     vals = f(grid)
     s = np.sign(vals)
@@ -959,22 +965,22 @@ def dead_zone_relations(
     g0 = ss.dc_gain()
     if not math.isfinite(g0):
         raise ValueError("the plant has an integrator: its d.c. output is free, r is not fixed")
-    ker = _Kernels(plant, T, method)
+    ker = LocusKernels(plant, T, method)
     lam_out = np.empty(b1.shape)
     for idx in np.ndindex(b1.shape):
         x1, x2 = float(b1[idx]), float(b2[idx])
 
         def f(lv: np.ndarray, x1: float = x1, x2: float = x2) -> np.ndarray:
-            return _four_switching(ker, lv, np.full_like(lv, x1), np.full_like(lv, x2)).imag
+            return four_switching_locus(ker, lv, np.full_like(lv, x1), np.full_like(lv, x2)).imag
 
-        root = _first_root(f, lo, hi)
+        root = first_root(f, lo, hi)
         if root is None:
             raise ValueError(
                 f"no root of Im A in lam_range = {lam_range} for beta1 = {x1:.6g}, "
                 f"beta2 = {x2:.6g}: no four-switching oscillation of this shape"
             )
         lam_out[idx] = root
-    A = _four_switching(ker, lam_out, b1, b2)
+    A = four_switching_locus(ker, lam_out, b1, b2)
     delta = -(1 / _PI) * (np.cos(b1) + np.cos(b2)) * (np.sin(b1) + np.sin(b2)) * A.real
     (SR1, _, _), (SR2, _, _), (SR4, _, _) = ker.many(lam_out, 2 * b1, 2 * b2, _PI - b1 + b2)
     ri = (0.5 * SR1 - 0.5 * SR2 - SR4) / _PI
@@ -1050,7 +1056,7 @@ def saturation_relations(
                 plant, lv, bv, T=T, waveform="saturation", method=method
             ).imag
 
-        root = _first_root(f, lo, hi)
+        root = first_root(f, lo, hi)
         if root is None:
             raise ValueError(f"no root of Im A in lam_range = {lam_range} for beta = {bv:.6g}")
         A = modified_frequency_response(plant, root, bv, T=T, waveform="saturation", method=method)

@@ -19,6 +19,8 @@ import control
 import numpy as np
 import scipy.linalg
 
+from ._types import Plant
+
 __all__ = ["StateSpaceData", "as_state_space", "AffineFlow", "expm_batch"]
 
 
@@ -74,7 +76,7 @@ class StateSpaceData:
 _SS_CACHE: dict[tuple[int, bool], tuple[weakref.ref, StateSpaceData]] = {}
 
 
-def as_state_space(plant: object, *, strictly_proper: bool = True) -> StateSpaceData:
+def as_state_space(plant: Plant, *, strictly_proper: bool = True) -> StateSpaceData:
     """Validate a python-control plant and return its state-space matrices.
 
     Parameters
@@ -117,7 +119,7 @@ def as_state_space(plant: object, *, strictly_proper: bool = True) -> StateSpace
     return out
 
 
-def _as_state_space(plant: object, strictly_proper: bool) -> StateSpaceData:
+def _as_state_space(plant: Plant, strictly_proper: bool) -> StateSpaceData:
     if isinstance(plant, control.TransferFunction):
         if plant.ninputs != 1 or plant.noutputs != 1:
             raise ValueError("plant must be SISO (one input, one output)")

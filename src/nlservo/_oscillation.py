@@ -39,18 +39,18 @@ from scipy.optimize import brentq
 from ._backlash import Backlash
 from ._elements import Element, Relay, Saturation
 from ._locus import (
-    _PI,
-    _first_root,
-    _four_switching,
-    _Kernels,
-    _saturation_segments,
-    _two_switching,
+    LocusKernels,
     critical_function,
+    first_root,
+    four_switching_locus,
     modified_frequency_response,
+    saturation_segments,
+    two_switching_locus,
 )
 from ._lti import StateSpaceData, as_state_space, expm_batch
 from ._periodic import periodic_ac_response
 from ._piecewise import Hysteresis, PiecewiseLinear
+from ._types import Plant
 from ._validate import finite, positive
 
 __all__ = [
@@ -149,7 +149,7 @@ class Oscillation:
         return ((self,) if self.exists else ()) + tuple(self.others)
 
     def waveform(
-        self, plant: object, element: Element, r: float = 0.0, *, npts: int = 2048
+        self, plant: Plant, element: Element, r: float = 0.0, *, npts: int = 2048
     ) -> Waveform:
         """One period of the element input and output of this oscillation.
 
@@ -208,7 +208,7 @@ class Oscillation:
             level = element.h
         else:
             raise ValueError("element must be a Relay or a Saturation")
-        theta = 2 * _PI * np.arange(npts) / npts
+        theta = 2 * math.pi * np.arange(npts) / npts
         if self.exact:
             from ._simulate import simulate
 
@@ -623,7 +623,7 @@ def _peak_and_swing(cyc: _Cycle, x0: np.ndarray, taus: np.ndarray) -> tuple[floa
 
 
 def cycle_multipliers(
-    plant: object,
+    plant: Plant,
     element: Element,
     r: float,
     branches: list[str] | tuple[str, ...],
@@ -690,11 +690,11 @@ def cycle_multipliers(
 
 # --------------------------------------------------------------------------------------------
 # the locus method
-def _scan_two(ker: _Kernels, lam: np.ndarray, betas: np.ndarray, im_target, re_fun):
+def _scan_two(ker: LocusKernels, lam: np.ndarray, betas: np.ndarray, im_target, re_fun):
     """For each beta the roots lambda of Im A = im_target(beta); returns candidate (lam, beta)
     where re_fun(lam, beta, A) changes sign along the lowest-root branch."""
     L, B = np.meshgrid(lam, betas, indexing="ij")
-    A = _two_switching(ker, L, B)
+    A = two_switching_locus(ker, L, B)
     res = A.imag - im_target(B)
     roots = np.full(betas.size, np.nan)
     for j in range(betas.size):
@@ -710,7 +710,7 @@ def _scan_two(ker: _Kernels, lam: np.ndarray, betas: np.ndarray, im_target, re_f
         return cands
     br = betas[ok]
     rl = roots[ok]
-    Ar = _two_switching(ker, rl, br)
+    Ar = two_switching_locus(ker, rl, br)
     val = re_fun(rl, br, Ar)
     for i in range(br.size - 1):
         if val[i] == 0 or val[i] * val[i + 1] < 0:
@@ -747,7 +747,7 @@ def _result_from_cycle(
     cyc: _Cycle, x0: np.ndarray, taus: np.ndarray, mode: str, method: str, note: str = ""
 ) -> Oscillation:
     P = float(np.sum(taus))
-    w = 2 * _PI / P
+    w = 2 * math.pi / P
     mu = cyc.multipliers(x0, taus)
     stable = bool(np.max(np.abs(mu)) < 1 - 1e-9)
     peak, swing = _peak_and_swing(cyc, x0, taus)
@@ -775,7 +775,7 @@ def _result_from_cycle(
 
 def _polish(ss, element, r, branches, omega, taus_frac) -> tuple | None:
     """Exact cycle from a locus estimate; None if Newton fails."""
-    P = 2 * _PI / omega
+    P = 2 * math.pi / omega
     taus = np.asarray(taus_frac, float) * P
     try:
         cyc = _Cycle(ss, element, r, branches)
@@ -805,7 +805,7 @@ def _polished_two(ss, element, r: float, branches, cands, mode: str) -> list[Osc
     fail to converge or to validate are dropped."""
     found = []
     for lv, bv in cands:
-        out = _polish(ss, element, r, branches, lv, [bv / _PI, 1 - bv / _PI])
+        out = _polish(ss, element, r, branches, lv, [bv / math.pi, 1 - bv / math.pi])
         if out is None:
             continue
         cyc, x0, taus, reason = out
@@ -821,21 +821,23 @@ def _locus_relay_two(ss, element: Relay, r: float, T: float) -> list[Oscillation
     lam = _lam_grid(ss, T)
     results = []
     if not math.isfinite(g0):
-        betas_c = [(0.5 * _PI)]
+        betas_c = [(0.5 * math.pi)]
 
         def f(lv):
-            A = _two_switching(ker, lv, np.full_like(lv, 0.5 * _PI))
-            return A.imag + _PI * D / (4 * h)
+            A = two_switching_locus(ker, lv, np.full_like(lv, 0.5 * math.pi))
+            return A.imag + math.pi * D / (4 * h)
 
-        root = _first_root(f, lam[0], lam[-1], num=lam.size)
+        root = first_root(f, lam[0], lam[-1], num=lam.size)
         cands = [] if root is None else [(root, betas_c[0])]
     else:
-        betas = np.unique(np.concatenate([np.linspace(0.02, _PI - 0.02, 121), [0.5 * _PI]]))
+        betas = np.unique(np.concatenate([np.linspace(0.02, math.pi - 0.02, 121), [0.5 * math.pi]]))
 
         def re_fun(lv, bv, A):
-            return (2 * h / _PI) * np.sin(2 * bv) * A.real + h * g0 * (2 * bv / _PI - 1) - r
+            return (2 * h / math.pi) * np.sin(2 * bv) * A.real + h * g0 * (2 * bv / math.pi - 1) - r
 
-        cands = _scan_two(ker, lam, betas, lambda bv: -_PI * D / (4 * h * np.sin(bv) ** 2), re_fun)
+        cands = _scan_two(
+            ker, lam, betas, lambda bv: -math.pi * D / (4 * h * np.sin(bv) ** 2), re_fun
+        )
     results += _polished_two(ss, element, r, ["plus", "minus"], cands, "normal")
     return _dedupe(results)
 
@@ -877,7 +879,7 @@ class _SeriesKernels:
 def _Kernels_for(ss: StateSpaceData, T: float):
     """Kernels for the scans: Ito's closed forms where they apply, else a truncated series."""
     sys = control.ss(ss.A, ss.B.reshape(-1, 1), ss.C.reshape(1, -1), 0.0)
-    ker = _Kernels(sys, 1.0, "auto")
+    ker = LocusKernels(sys, 1.0, "auto")
     return ker if ker.method == "closed" else _SeriesKernels(ss)
 
 
@@ -893,12 +895,12 @@ def _locus_limping(ss, element: Relay, r: float, T: float) -> list[Oscillation]:
     ra = abs(r)
     ker = _Kernels_for(ss, T)
     lam = _lam_grid(ss, T)
-    betas = np.linspace(0.02, _PI - 0.02, 121)
+    betas = np.linspace(0.02, math.pi - 0.02, 121)
 
     def re_fun(lv, bv, A):
-        return (1 / _PI) * np.sin(2 * bv) * A.real + g0 * bv / _PI - (ra - d) / h
+        return (1 / math.pi) * np.sin(2 * bv) * A.real + g0 * bv / math.pi - (ra - d) / h
 
-    cands = _scan_two(ker, lam, betas, lambda bv: -_PI * D / (2 * h * np.sin(bv) ** 2), re_fun)
+    cands = _scan_two(ker, lam, betas, lambda bv: -math.pi * D / (2 * h * np.sin(bv) ** 2), re_fun)
     results = []
     on, rest = ("plus", "off") if sgn > 0 else ("minus", "off")
     results += _polished_two(ss, element, r, [on, rest], cands, "limping")
@@ -911,10 +913,10 @@ def _locus_dead_zone_normal(ss, element: Relay, r: float, T: float) -> list[Osci
     h, d, D = element.h, element.deadzone, element.hysteresis
     ker = _Kernels_for(ss, T)
     lam = _lam_grid(ss, T)
-    betas = np.linspace(0.02, 0.5 * _PI - 0.005, 120)
+    betas = np.linspace(0.02, 0.5 * math.pi - 0.005, 120)
     L, B = np.meshgrid(lam, betas, indexing="ij")
-    A = _four_switching(ker, L, B, B)
-    res = A.imag + _PI * D / (h * (2 * np.sin(B)) ** 2)
+    A = four_switching_locus(ker, L, B, B)
+    res = A.imag + math.pi * D / (h * (2 * np.sin(B)) ** 2)
     roots = np.full(betas.size, np.nan)
     for j in range(betas.size):
         s = np.sign(res[:, j])
@@ -926,8 +928,8 @@ def _locus_dead_zone_normal(ss, element: Relay, r: float, T: float) -> list[Osci
     cands = []
     if np.count_nonzero(ok) >= 2:
         br, rl = betas[ok], roots[ok]
-        Ar = _four_switching(ker, rl, br, br)
-        dval = -(1 / _PI) * 2 * np.cos(br) * 2 * np.sin(br) * h * Ar.real - d
+        Ar = four_switching_locus(ker, rl, br, br)
+        dval = -(1 / math.pi) * 2 * np.cos(br) * 2 * np.sin(br) * h * Ar.real - d
         for i in range(br.size - 1):
             if dval[i] * dval[i + 1] < 0:
                 w = dval[i] / (dval[i] - dval[i + 1])
@@ -935,7 +937,7 @@ def _locus_dead_zone_normal(ss, element: Relay, r: float, T: float) -> list[Osci
     branches = ["plus", "off", "minus", "off"]
     results = []
     for lv, bv in cands:
-        frac = [bv / _PI, 0.5 - bv / _PI, bv / _PI, 0.5 - bv / _PI]
+        frac = [bv / math.pi, 0.5 - bv / math.pi, bv / math.pi, 0.5 - bv / math.pi]
         out = _polish(ss, element, 0.0, branches, lv, frac)
         if out is None:
             continue
@@ -978,14 +980,14 @@ def _sat_locus(ss, element: Saturation, r: float, T: float) -> list[Oscillation]
             return modified_frequency_response(sys, x, bv, waveform="saturation").imag
 
         if lo is None:
-            return _first_root(g, lam[0], lam[-1], num=lam.size)
-        return _first_root(g, lo, hi, num=6)
+            return first_root(g, lam[0], lam[-1], num=lam.size)
+        return first_root(g, lo, hi, num=6)
 
     def resid(lv: float, bv: float) -> float:
         A = modified_frequency_response(sys, lv, bv, waveform="saturation")
         return float(A.real - critical_function(element, bv).real)
 
-    betas = np.linspace(0.005, 0.5 * _PI - 0.01, 16)
+    betas = np.linspace(0.005, 0.5 * math.pi - 0.01, 16)
     roots = [im_root(float(bv)) for bv in betas]
     vals = [
         resid(lv, float(bv)) if lv is not None else None
@@ -1014,8 +1016,8 @@ def _sat_locus(ss, element: Saturation, r: float, T: float) -> list[Oscillation]
 def _sat_result(ss, sys, element: Saturation, lam: float, beta: float, T: float) -> Oscillation:
     w = lam / T
     # the element input implied by Ito's method: e = -c_ac for the assumed output
-    segs = _saturation_segments(beta, element.level)
-    th = np.linspace(-beta, 2 * _PI - beta, 4001)[:-1]
+    segs = saturation_segments(beta, element.level)
+    th = np.linspace(-beta, 2 * math.pi - beta, 4001)[:-1]
     y, _, _ = periodic_ac_response(ss, np.array([w]), segs, th[None, :])
     e = -y[0]
 
@@ -1032,7 +1034,7 @@ def _sat_result(ss, sys, element: Saturation, lam: float, beta: float, T: float)
         method="locus",
         mode="normal",
         frequency=w,
-        period=2 * _PI / w,
+        period=2 * math.pi / w,
         amplitude=float(np.max(np.abs(e))),
         swing=0.5 * float(np.max(e) - np.min(e)),
         angles=(beta,),
@@ -1109,7 +1111,7 @@ def _df(plant, ss: StateSpaceData, element: Element, r: float, T: float) -> list
             half = 0.5 * (math.acos(min(1, element.on / a)) + math.acos(min(1, element.off / a)))
             angles = (half, half)
         else:
-            angles = (0.5 * _PI,)
+            angles = (0.5 * math.pi,)
         note = "describing function (first harmonic of a sinusoidal input)"
         if r != 0:
             note += "; it ignores the bias r (the sinusoid at the element input has no d.c. part)"
@@ -1118,7 +1120,7 @@ def _df(plant, ss: StateSpaceData, element: Element, r: float, T: float) -> list
                 method="describing_function",
                 mode="normal",
                 frequency=w,
-                period=2 * _PI / w,
+                period=2 * math.pi / w,
                 amplitude=a,
                 swing=a,
                 angles=angles,
@@ -1354,7 +1356,7 @@ def _check(plant, element, r, method, T):
 
 
 def oscillations(
-    plant: object, element: Element, r: float = 0.0, *, T: float = 1.0
+    plant: Plant, element: Element, r: float = 0.0, *, T: float = 1.0
 ) -> list[Oscillation]:
     """Every periodic solution the locus method finds (stable and unstable), all modes.
 
@@ -1408,7 +1410,7 @@ def oscillations(
 
 
 def oscillation(
-    plant: object,
+    plant: Plant,
     element: Element,
     r: float = 0.0,
     method: str = "locus",
@@ -1566,7 +1568,7 @@ def _family_record(cyc: _Cycle, x0, taus, par: float, fam: dict) -> str:
     e, _, _ = cyc.waveform(x0, taus, npts=600)
     mu = cyc.multipliers(x0, taus)
     fam["r"].append(cyc.r)
-    fam["frequency"].append(2 * _PI / float(np.sum(taus)))
+    fam["frequency"].append(2 * math.pi / float(np.sum(taus)))
     fam["stable"].append(bool(np.max(np.abs(mu)) < 1))
     fam["valid"].append(not reason)
     fam["min_e"].append(float(np.min(e)))
@@ -1575,7 +1577,7 @@ def _family_record(cyc: _Cycle, x0, taus, par: float, fam: dict) -> str:
 
 
 def dead_zone_mode_boundaries(
-    plant: object, element: Relay, *, T: float = 1.0, n_points: int = 40
+    plant: Plant, element: Relay, *, T: float = 1.0, n_points: int = 40
 ) -> ModeBoundaries:
     """The mode boundaries of the on-off with dead zone (Ito 3.4) from exact cycle families.
 
@@ -1645,7 +1647,7 @@ def dead_zone_mode_boundaries(
     first_bad = None
     for b2 in np.linspace(start.angles[1], 0.02, 4 * n_points):
         try:
-            x0, taus, _ = cyc.solve_free_r(x0, taus, cyc.r, 2, b2 / _PI)
+            x0, taus, _ = cyc.solve_free_r(x0, taus, cyc.r, 2, b2 / math.pi)
         except (RuntimeError, np.linalg.LinAlgError):
             break
         reason = _family_record(cyc, x0, taus, b2, fam)
@@ -1661,7 +1663,7 @@ def dead_zone_mode_boundaries(
         C = ss.C
 
         def member(b2: float):
-            xa, ta, _ = cyc.solve_free_r(last_ok[1], last_ok[2], last_ok[3], 2, b2 / _PI)
+            xa, ta, _ = cyc.solve_free_r(last_ok[1], last_ok[2], last_ok[3], 2, b2 / math.pi)
             return xa, ta, cyc.r
 
         def rate(b2: float) -> float:
@@ -1706,13 +1708,13 @@ def dead_zone_mode_boundaries(
         members = []
         for grid in (
             np.linspace(o.angles[0], 0.03, n_points),
-            np.linspace(o.angles[0], _PI - 0.03, n_points),
+            np.linspace(o.angles[0], math.pi - 0.03, n_points),
         ):
             xb, tb = o.states[0].copy(), taus_l.copy()
             lc.r = r_try
             for bv in grid[1:]:
                 try:
-                    xb, tb, _ = lc.solve_free_r(xb, tb, lc.r, 0, bv / _PI)
+                    xb, tb, _ = lc.solve_free_r(xb, tb, lc.r, 0, bv / math.pi)
                 except (RuntimeError, np.linalg.LinAlgError):
                     break
                 e, _, _ = lc.waveform(xb, tb, npts=600)
@@ -1728,7 +1730,7 @@ def dead_zone_mode_boundaries(
             m0 = members[j]
 
             def graze(bv: float) -> float:
-                xb, tb, _ = lc.solve_free_r(m0[1], m0[2], m0[3], 0, bv / _PI)
+                xb, tb, _ = lc.solve_free_r(m0[1], m0[2], m0[3], 0, bv / math.pi)
                 es, _, xs = lc.waveform(xb, tb, npts=200)
                 # refine the minimum of e on the off interval by a bounded search
                 k0 = 1
@@ -1746,7 +1748,7 @@ def dead_zone_mode_boundaries(
                 return min(float(res.fun), float(np.min(es))) + level
 
             bg = brentq(graze, members[j][0], members[j + 1][0], xtol=1e-13)
-            lc.solve_free_r(m0[1], m0[2], m0[3], 0, bg / _PI)
+            lc.solve_free_r(m0[1], m0[2], m0[3], 0, bg / math.pi)
             r_limping_start = lc.r
     limping = {("beta" if k == "_par" else k): np.array(v) for k, v in lfam.items()}
     return ModeBoundaries(
@@ -1760,7 +1762,7 @@ def dead_zone_mode_boundaries(
 
 
 def oscillation_sweep(
-    plant: object,
+    plant: Plant,
     element: Element,
     r_values: np.ndarray,
     *,

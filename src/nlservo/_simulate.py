@@ -29,6 +29,7 @@ from ._lti import AffineFlow, StateSpaceData, as_state_space
 from ._metrics import ResponseBase, SteadyOscillation, detect_oscillation
 from ._response import merge_times
 from ._segment_form import SegmentForm, TaylorForm, closed_form, first_nonnegative
+from ._types import Plant
 from ._validate import finite
 
 __all__ = [
@@ -412,7 +413,7 @@ class Response(ResponseBase):
     True
     """
 
-    plant: object
+    plant: Plant
     element: Element
     r: float
     t_end: float
@@ -793,7 +794,7 @@ def _check_after_switch(loop: _Loop, element: Element, x: np.ndarray, tr, t: flo
 
 
 def simulate(
-    plant: object,
+    plant: Plant,
     element: Element,
     r: float = 1.0,
     t_end: float | None = None,
