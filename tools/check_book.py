@@ -51,6 +51,7 @@ CHAPTERS = (
     "ito1_hardware",
     "ito2_locus",
     "ito2_locus_cases",
+    "beyond_backlash",
 )
 # Every other page of the book (front and back matter, tables, the verdicts page).
 OTHER_PAGES = (
