@@ -81,10 +81,11 @@ class Result:
         return self.status != "failed"
 
 
-def toc_notebooks(book: Path = BOOK) -> list[Path]:
+def toc_notebooks(book: Path | None = None) -> list[Path]:
     """The notebooks (``.ipynb``) of the book's table of contents, in order."""
     import yaml
 
+    book = book or BOOK
     toc = yaml.safe_load((book / "_toc.yml").read_text())
     names: list[str] = []
 
@@ -110,8 +111,9 @@ def toc_notebooks(book: Path = BOOK) -> list[Path]:
     return out
 
 
-def inputs_digest(root: Path = ROOT, paths=INPUT_PATHS) -> str:
+def inputs_digest(root: Path | None = None, paths=INPUT_PATHS) -> str:
     """SHA-256 over the files every notebook depends on: ``src/``, ``data/``, ``constraints.txt``."""
+    root = root or ROOT
     h = hashlib.sha256()
     for top in paths:
         base = root / top
@@ -130,8 +132,9 @@ def inputs_digest(root: Path = ROOT, paths=INPUT_PATHS) -> str:
     return h.hexdigest()
 
 
-def claims_digest(claims: Path = CLAIMS) -> str:
+def claims_digest(claims: Path | None = None) -> str:
     """SHA-256 over the recorded claim verdicts (``<key>.json``)."""
+    claims = claims or CLAIMS
     h = hashlib.sha256()
     for p in sorted(claims.glob("*.json")) if claims.is_dir() else []:
         h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
@@ -149,7 +152,7 @@ def is_last_page(path: Path, nb=None) -> bool:
     return any(c.cell_type == "code" and "load_claim_results(" in c.source for c in nb.cells)
 
 
-def extra_digest(name: str, root: Path = ROOT) -> str:
+def extra_digest(name: str, root: Path | None = None) -> str:
     """Digest of what one notebook reads besides src/ and data/ (:data:`EXTRA_INPUTS`)."""
     paths = EXTRA_INPUTS.get(name, ())
     return inputs_digest(root, paths) if paths else ""
@@ -380,7 +383,7 @@ def execute(
     return results
 
 
-def write_build_config(out: Path, book: Path = BOOK) -> Path:
+def write_build_config(out: Path, book: Path | None = None) -> Path:
     """Write ``book/_config.yml`` with ``execute_notebooks: cache`` (and this cache) to ``out``.
 
     ``make book`` passes it to ``jupyter-book build --config``: the build then reads the outputs
@@ -389,6 +392,7 @@ def write_build_config(out: Path, book: Path = BOOK) -> Path:
     """
     import yaml
 
+    book = book or BOOK
     config = yaml.safe_load((book / "_config.yml").read_text())
     config.setdefault("execute", {})
     config["execute"]["execute_notebooks"] = "cache"
