@@ -53,3 +53,59 @@ def test_onoff_deadzone_curve_in_loop_reduces_to_ideal():
     osc = simulate_circuit(nmp, curve, r=0.0, t_end=40.0, x0=(0.0, 0.5)).oscillation()
     ideal = simulate(nmp, Relay(1.0, deadzone=d), r=0.0, t_end=40.0, x0=[0.0, 0.5]).oscillation()
     assert osc.frequency == pytest.approx(ideal.frequency, rel=1e-4)
+
+
+@pytest.mark.parametrize("monotone", [False, True])
+def test_static_curve_scalar_evaluation_is_scipys_bit_for_bit(monotone):
+    # the per-call scalar evaluator replaces float(spline(e)): same interval, same sums
+    from nlservo.hardware import DiodeLimiter, StaticCurve
+
+    knots = np.linspace(-0.21, -0.19, 41)
+    curve = StaticCurve(
+        DiodeLimiter(2.0), x_range=0.6, n=301, scale_in=10.0, scale_out=10.0,
+        knots=knots, monotone=monotone,
+    )  # fmt: skip
+    rng = np.random.default_rng(11)
+    pts = np.concatenate([rng.uniform(-0.6, 0.6, 5000), curve._spline.x, knots + 1e-17])
+    got = np.array([curve(float(p)) for p in pts])
+    np.testing.assert_array_equal(got, curve._spline(pts))
+    assert curve(0.7) == curve._ends[1] + curve._ends[3] * (0.7 - 0.6)  # linear beyond the table
+
+
+def test_circuit_response_vector_queries_match_the_scalar_ones():
+    from nlservo.hardware import ComparatorElement, RegenerativeComparator, simulate_circuit
+
+    comp = RegenerativeComparator.schmitt(10.0, 3.0)
+    el = ComparatorElement(comp, 10.0, 1e-3)
+    resp = simulate_circuit(
+        control.tf([1.0], [1.0, 1.0]), el, r=0.0, t_end=6.0, method="Radau", rtol=1e-7, atol=1e-9
+    )
+    assert len(resp.pieces) == 1 and resp.pieces[0][4].size > 50
+    t = np.concatenate([np.linspace(0.0, 6.0, 301), resp.pieces[0][4][::7]])
+    states = resp.states_at(t)
+    assert states.shape == (2, t.size)
+    np.testing.assert_allclose(
+        states, np.array([resp.state_at(tk) for tk in t]).T, rtol=0, atol=1e-15
+    )
+    e_scalar = np.array([resp._scalar(tk, "e") for tk in t])
+    np.testing.assert_allclose(resp.e_at(t), e_scalar, rtol=0, atol=1e-15)
+    # the element's scalar output is the comparator's np.clip output
+    for z in (-25.0, -0.7, 0.0, 0.3, 1.0, 40.0):
+        assert el.output(0.0, np.array([z]), 0) == float(comp.output(z)) / 10.0
+
+
+def test_crossings_from_the_shared_grid_samples_match_scalar_sampling():
+    from nlservo.hardware import DiodeLimiter, StaticCurve, simulate_circuit
+
+    curve = StaticCurve(DiodeLimiter(10.0), x_range=6.0, scale_in=10.0, scale_out=10.0)
+    nmp = control.tf([-4.0, 4.0], [1.0, 2.0, 1.0])
+    resp = simulate_circuit(nmp, curve, r=0.0, t_end=60.0, x0=[0.0, 0.5])
+    osc = resp.oscillation()
+    up = resp.crossings(0.0, direction=+1, after=30.0)
+    assert up.size >= 5 and (30.0, 60.0) in resp._grid_cache  # one sampling, reused
+    # the grid samples equal scalar evaluation, so the bracketing and the roots are unchanged
+    t, _, e = resp._grid_e(30.0, 60.0)
+    np.testing.assert_allclose(e, [resp._scalar(tk, "e") for tk in t], rtol=0, atol=1e-15)
+    for tc in up:
+        assert abs(resp._scalar(tc, "e")) < 1e-12
+    assert osc.period == pytest.approx(float(np.diff(up)[-1]), rel=1e-3)

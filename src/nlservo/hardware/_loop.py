@@ -11,6 +11,7 @@ metrics are computed by the engine's own :func:`nlservo.step_metrics`.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -22,6 +23,7 @@ from scipy.optimize import brentq
 
 from .._metrics import ResponseBase
 from .._validate import positive
+from ._radau import LapackRadau
 from ._relay import RegenerativeComparator
 
 __all__ = [
@@ -101,6 +103,11 @@ class StaticCurve:
         self._spline = PchipInterpolator(x, y) if monotone else CubicSpline(x, y)
         self._d = self._spline.derivative()
         self._ends = (float(y[0]), float(y[-1]), float(self._d(x[0])), float(self._d(x[-1])))
+        # the integrator calls the curve once per right-hand side: a scalar evaluation in
+        # plain floats (the interval search and the power sums of scipy's PPoly evaluator,
+        # term by term in the same order, hence bit for bit its value) avoids its array setup
+        self._breaks = self._spline.x.tolist()
+        self._coef = self._spline.c[::-1].T.tolist()  # per interval, lowest power first
 
     def __call__(self, e: float) -> float:
         xr = self.x_range
@@ -108,7 +115,14 @@ class StaticCurve:
             return self._ends[1] + self._ends[3] * (e - xr)
         if e < -xr:
             return self._ends[0] + self._ends[2] * (e + xr)
-        return float(self._spline(e))
+        xs = self._breaks
+        i = min(max(bisect_right(xs, e) - 1, 0), len(xs) - 2)
+        s = e - xs[i]
+        res, z = 0.0, 1.0
+        for c in self._coef[i]:
+            res = res + c * z
+            z *= s
+        return res
 
     # element protocol
     def initial(self, e0: float) -> tuple[list[float], int]:
@@ -205,13 +219,16 @@ class ComparatorElement:
         self.comparator = comparator
         self.v = positive("volts_per_unit", volts_per_unit)
         self.beta = positive("time_scale", time_scale)
+        # RegenerativeComparator.output in scalar floats (the same operations as its np.clip)
+        self._h = comparator.h
+        self._y_sat = comparator.reshape * comparator.clamp
 
     def initial(self, e0: float) -> tuple[list[float], int]:
         c = self.comparator
         return [c.clamp if e0 * self.v > c.static_half_width() else -c.clamp], 0
 
     def output(self, e: float, z: np.ndarray, mode: int) -> float:
-        return float(self.comparator.output(z[0])) / self.v
+        return float(self._h * min(max(z[0] / self._y_sat, -1.0), 1.0)) / self.v
 
     def deriv(self, e: float, z: np.ndarray, mode: int) -> list[float]:
         return [self.beta * self.comparator.rhs(z[0], e * self.v)]
@@ -251,6 +268,8 @@ class CircuitResponse(ResponseBase):
     r: float
     t_end: float
     pieces: list = field(repr=False)
+    # sampled states on the search grids, per (after, before): pure, the pieces never change
+    _grid_cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def _piece(self, t: float):
         for p in self.pieces:
@@ -277,8 +296,35 @@ class CircuitResponse(ResponseBase):
             return u
         return -float(c @ (self.A @ x + self.B[:, 0] * u))
 
+    def states_at(self, t) -> np.ndarray:
+        """Full states at the times ``t`` (1-D array), shape ``(n_states, len(t))``.
+
+        The vectorised :meth:`state_at`: each time goes to the piece :meth:`state_at` would
+        pick, and each piece's dense output is called once for all its times.
+        """
+        t = np.asarray(t, dtype=float).reshape(-1)
+        which = np.full(t.size, len(self.pieces) - 1)
+        free = np.ones(t.size, dtype=bool)
+        for k, p in enumerate(self.pieces):
+            hit = free & (t >= p[0]) & (t <= p[1])
+            which[hit] = k
+            free &= ~hit
+        out = None
+        for k in np.unique(which):
+            sel = which == k
+            s = self.pieces[k][2](t[sel])
+            if out is None:
+                out = np.empty((s.shape[0], t.size))
+            out[:, sel] = s
+        return np.zeros((self.A.shape[0], 0)) if out is None else out
+
     def _vec(self, t, what: str):
         t = np.asarray(t, dtype=float)
+        if what == "e" and t.ndim:
+            # e = r - c x needs no element evaluation: one interpolant call per piece
+            n = self.A.shape[0]
+            x = self.states_at(t)[:n]
+            return (self.r - self.C.reshape(-1) @ x).reshape(t.shape)
         out = np.array([self._scalar(tk, what) for tk in t.reshape(-1)]).reshape(t.shape)
         return out if out.ndim else float(out)
 
@@ -309,11 +355,28 @@ class CircuitResponse(ResponseBase):
             ts.append(fine)
         return np.unique(np.concatenate(ts)) if ts else np.zeros(0)
 
+    def _grid_e(self, after: float, before: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The search grid of ``[after, before]``, the states and ``e`` on it (computed once:
+        :meth:`oscillation`, its crossings and Ito's loop width read the same samples)."""
+        key = (float(after), min(float(before), self.t_end))  # no piece ends after t_end
+        hit = self._grid_cache.get(key)
+        if hit is None:
+            t = self._grid(after, before)
+            states = self.states_at(t)
+            e = self.r - self.C.reshape(-1) @ states[: self.A.shape[0]]
+            hit = self._grid_cache[key] = (t, states, e)
+        return hit
+
     def _roots(self, what: str, level: float, direction: int, after: float, before: float):
-        t = self._grid(after, before)
+        if what == "e":
+            t, _, e = self._grid_e(after, before)
+            g = e - level
+        else:
+            t = self._grid(after, before)
         if t.size < 2:
             return np.zeros(0)
-        g = np.asarray(self._vec(t, what)) - level
+        if what != "e":
+            g = np.asarray(self._vec(t, what)) - level
         out = []
         for k in range(t.size - 1):
             a, b = g[k], g[k + 1]
@@ -353,8 +416,7 @@ class CircuitResponse(ResponseBase):
 
         Raises ``ValueError`` if the last ``periods`` periods disagree by more than ``rtol``.
         """
-        t = self._grid(0.5 * self.t_end, self.t_end)
-        e = np.asarray(self.e_at(t))
+        _, _, e = self._grid_e(0.5 * self.t_end, self.t_end)
         mid = 0.5 * (e.max() + e.min())
         up = self.crossings(mid, direction=+1, after=0.5 * self.t_end)
         if up.size < periods + 1:
@@ -449,12 +511,22 @@ def simulate_circuit(
     z0, mode = element.initial(e0)
     state = np.concatenate([x, np.asarray(z0, dtype=float)])
 
-    def rhs(t, s, mode):
-        xx, zz = s[:n], s[n:]
-        e = r - float(C @ xx)
-        u = element.output(e, zz, mode)
-        dx = A @ xx + B[:, 0] * u
-        return np.concatenate([dx, np.asarray(element.deriv(e, zz, mode), dtype=float)])
+    b = B[:, 0].copy()
+    if getattr(element, "n_states", None) == 0:  # memoryless: the plant's derivative is the rhs
+        no_z = np.zeros(0)
+
+        def rhs(t, s, mode):
+            return A @ s + b * element.output(r - float(C @ s), no_z, mode)
+
+    else:
+
+        def rhs(t, s, mode):
+            xx, zz = s[:n], s[n:]
+            e = r - float(C @ xx)
+            out = np.empty(s.size)
+            out[:n] = A @ xx + b * element.output(e, zz, mode)
+            out[n:] = element.deriv(e, zz, mode)
+            return out
 
     pieces = []
     t = 0.0
@@ -474,7 +546,7 @@ def simulate_circuit(
                 rhs,
                 (t, t_end),
                 state,
-                method=method,
+                method=LapackRadau if method == "Radau" else method,  # bit for bit scipy's
                 rtol=rtol,
                 atol=atol,
                 dense_output=True,

@@ -29,6 +29,7 @@ from .._elements import Relay
 from .._validate import nonnegative, positive, positive_or_inf
 from ._amp import OpAmp
 from ._diode import DeadZoneLimiter, Diode, FeedbackLimiter
+from ._radau import LapackRadau
 
 __all__ = [
     "RegenerativeComparator",
@@ -242,7 +243,7 @@ class RegenerativeComparator:
                 f,
                 (0.0, t_end),
                 [y0],
-                method="Radau",
+                method=LapackRadau,  # scipy's Radau, bit for bit
                 rtol=1e-9,
                 atol=1e-9 * self.clamp,
                 events=crossing,
@@ -345,7 +346,7 @@ class RegenerativeComparator:
                 lambda t, z: [self.rhs(z[0], x0 + s * t)],
                 (0.0, horizon),
                 [-self.clamp],
-                method="Radau",
+                method=LapackRadau,  # scipy's Radau, bit for bit
                 rtol=1e-9,
                 atol=1e-9 * self.clamp,
                 events=crossing,
@@ -628,7 +629,7 @@ class DiodeBacklash:
             (t[0], t[-1]),
             [y0],
             t_eval=t,
-            method="Radau",
+            method=LapackRadau,  # scipy's Radau, bit for bit
             rtol=1e-9,
             atol=1e-10,
             max_step=(t[-1] - t[0]) / 2000,

@@ -78,8 +78,8 @@ def _loop_half_width(resp, comp: RegenerativeComparator, volts_per_unit: float) 
     crossings (the vertical edges of Ito's oscilloscope picture), in problem units."""
     n = resp.A.shape[0]
     t0 = 0.5 * resp.t_end
-    grid = resp._grid(t0, resp.t_end)
-    y = np.array([resp.state_at(tk)[n] for tk in grid])
+    grid, states, _ = resp._grid_e(t0, resp.t_end)  # the samples oscillation() has read
+    y = states[n]
     idx = np.nonzero(np.sign(y[:-1]) != np.sign(y[1:]))[0]
     es = []
     for k in idx[-4:]:
