@@ -10,8 +10,8 @@
   checked (the assumed waveform must be the true one: no other threshold is crossed) and its
   stability computed. For saturation the method is Ito's approximation (Section 3.5, the
   clipped-sinusoid output), symmetric case r = 0 only.
-* ``"describing_function"``: python-control's ``describing_function_response`` with the
-  element's closed-form describing function, polished by Newton on ``1 + G(jw) N(A) = 0``,
+* ``"describing_function"``: python-control's ``describing_function_response`` search (on
+  arrays) with the element's closed-form describing function, polished by Newton on ``1 + G(jw) N(A) = 0``,
   stability by Loeb's criterion. It ignores a bias r (the sinusoidal input has no d.c. part).
 * ``"simulation"``: the exact simulation (:func:`nlservo.simulate`) run to the steady
   oscillation.
@@ -693,9 +693,8 @@ def cycle_multipliers(
 def _scan_two(ker: LocusKernels, lam: np.ndarray, betas: np.ndarray, im_target, re_fun):
     """For each beta the roots lambda of Im A = im_target(beta); returns candidate (lam, beta)
     where re_fun(lam, beta, A) changes sign along the lowest-root branch."""
-    L, B = np.meshgrid(lam, betas, indexing="ij")
-    A = two_switching_locus(ker, L, B)
-    res = A.imag - im_target(B)
+    A = _kernel_grid(ker, "two", lam, betas)
+    res = A.imag - im_target(betas[None, :])
     roots = np.full(betas.size, np.nan)
     for j in range(betas.size):
         s = np.sign(res[:, j])
@@ -717,6 +716,23 @@ def _scan_two(ker: LocusKernels, lam: np.ndarray, betas: np.ndarray, im_target, 
             w = val[i] / (val[i] - val[i + 1]) if val[i] != val[i + 1] else 0.0
             cands.append((rl[i] + w * (rl[i + 1] - rl[i]), br[i] + w * (br[i + 1] - br[i])))
     return cands
+
+
+def _kernel_grid(ker, kind: str, lam: np.ndarray, betas: np.ndarray) -> np.ndarray:
+    """The locus on the scan grid (lambda down, beta across; ``kind`` "two": two switchings,
+    "four": four, beta1 = beta2). It depends on neither the element nor r, so each plant's
+    kernels keep it for every later scan (read-only)."""
+    cache = ker.__dict__.setdefault("_grids", {})
+    key = (kind, lam.tobytes(), betas.tobytes())
+    if key not in cache:
+        L, B = np.meshgrid(lam, betas, indexing="ij")
+        if kind == "two":
+            A = two_switching_locus(ker, L, B)
+        else:
+            A = four_switching_locus(ker, L, B, B)
+        A.flags.writeable = False
+        cache[key] = A
+    return cache[key]
 
 
 def _lam_grid(ss: StateSpaceData, T: float) -> np.ndarray:
@@ -876,11 +892,20 @@ class _SeriesKernels:
         return -float(self.ss.C @ self.ss.A @ self.ss.B) / np.asarray(lam, float) ** 2
 
 
+_KERNELS: dict = {}  # plant matrices -> kernels (with their scan grids), the latest few
+
+
 def _Kernels_for(ss: StateSpaceData, T: float):
-    """Kernels for the scans: Ito's closed forms where they apply, else a truncated series."""
-    sys = control.ss(ss.A, ss.B.reshape(-1, 1), ss.C.reshape(1, -1), 0.0)
-    ker = LocusKernels(sys, 1.0, "auto")
-    return ker if ker.method == "closed" else _SeriesKernels(ss)
+    """Kernels for the scans: Ito's closed forms where they apply, else a truncated series.
+    Kept per plant, so that the scan grids are computed once for all elements and r."""
+    key = (ss.A.shape, ss.A.tobytes(), ss.B.tobytes(), ss.C.tobytes())
+    if key not in _KERNELS:
+        sys = control.ss(ss.A, ss.B.reshape(-1, 1), ss.C.reshape(1, -1), 0.0)
+        ker = LocusKernels(sys, 1.0, "auto")
+        if len(_KERNELS) >= 8:
+            del _KERNELS[next(iter(_KERNELS))]
+        _KERNELS[key] = ker if ker.method == "closed" else _SeriesKernels(ss)
+    return _KERNELS[key]
 
 
 def _locus_limping(ss, element: Relay, r: float, T: float) -> list[Oscillation]:
@@ -914,9 +939,8 @@ def _locus_dead_zone_normal(ss, element: Relay, r: float, T: float) -> list[Osci
     ker = _Kernels_for(ss, T)
     lam = _lam_grid(ss, T)
     betas = np.linspace(0.02, 0.5 * math.pi - 0.005, 120)
-    L, B = np.meshgrid(lam, betas, indexing="ij")
-    A = four_switching_locus(ker, L, B, B)
-    res = A.imag + math.pi * D / (h * (2 * np.sin(B)) ** 2)
+    A = _kernel_grid(ker, "four", lam, betas)
+    res = A.imag + math.pi * D / (h * (2 * np.sin(betas[None, :])) ** 2)
     roots = np.full(betas.size, np.nan)
     for j in range(betas.size):
         s = np.sign(res[:, j])
@@ -1083,10 +1107,7 @@ def _df(plant, ss: StateSpaceData, element: Element, r: float, T: float) -> list
     A = np.geomspace(a_min * (1 + 1e-9), a_max, 150)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        resp = control.describing_function_response(
-            plant, element, A, omega=omega, refine=True, warn_nyquist=False
-        )
-    pts = list(resp.intersections or [])
+        pts = _df_intersections(plant, element, A, omega)
     out: list[Oscillation] = []
 
     def F(z):
@@ -1139,6 +1160,37 @@ def _df(plant, ss: StateSpaceData, element: Element, r: float, T: float) -> list
         ):
             uniq.append(o)
     return uniq
+
+
+def _df_intersections(plant, element: Element, A: np.ndarray, omega: np.ndarray) -> list:
+    """Every crossing of the Nyquist curve and the -1/N(A) locus, refined: the intersections
+    of python-control's ``describing_function_response(plant, element, A, omega=omega,
+    refine=True)``, with its test of every pair of segments (the same arithmetic, in the same
+    order) done on arrays instead of in a Python double loop over 150 x 800 pairs."""
+    resp = control.nyquist_response(plant, omega, warn_encirclements=False, warn_nyquist=False)
+    H_omega, H_vals = resp.contour.imag, plant(resp.contour)
+    N_vals = -1 / control.describing_function(element, A)
+    L1a, L1t = N_vals[:-1, None], (N_vals[1:] - N_vals[:-1])[:, None]
+    L2a, L2t = H_vals[None, :-1], (H_vals[1:] - H_vals[:-1])[None, :]
+    b = L1a - L2a
+    detM = L1t.imag * L2t.real - L1t.real * L2t.imag
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s1 = (L2t.imag * b.real - L2t.real * b.imag) / detM
+        s2 = (L1t.imag * b.real - L1t.real * b.imag) / detM
+    hit = ~(np.abs(detM) < 1e-8) & ~((s1 < 0) | (s1 > 1)) & ~((s2 < 0) | (s2 > 1))
+
+    def cost(x):
+        if x[0] < 0 or x[1] < 0:
+            return 1
+        return abs(1 + plant(1j * x[1]) * control.describing_function(element, x[0])) ** 2
+
+    pts = []
+    for i, j in zip(*np.nonzero(hit), strict=True):
+        a0 = (1 - s1[i, j]) * A[i] + s1[i, j] * A[i + 1]
+        w0 = (1 - s2[i, j]) * H_omega[j] + s2[i, j] * H_omega[j + 1]
+        res = scipy.optimize.minimize(cost, [a0, w0])
+        pts.append((res.x[0], res.x[1]) if res.success else (a0, w0))
+    return pts
 
 
 def _df_amplitudes(element: Element, gain_max: float) -> tuple[float, float]:
