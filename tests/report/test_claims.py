@@ -56,3 +56,19 @@ def test_claims_csv_keys_name_their_thesis_and_an_existing_chapter():
         prefix = {"hopkins1964": "h64.", "ito1965": "i65."}[row["thesis"]]
         assert row["key"].startswith(prefix), row["key"]
         assert (book / f"{row['chapter']}.ipynb").exists(), row["chapter"]
+
+
+def test_plain_quote_leaves_no_tex():
+    from nlservo.report import plain_quote
+
+    for row in data.load_claims().rows():
+        if "$$" in row["quote"]:  # an equation: shown as code
+            with pytest.raises(ValueError, match="display equation"):
+                plain_quote(row["quote"])
+            continue
+        q = plain_quote(row["quote"])
+        assert "$" not in q and "\\" not in q, row["key"]
+    assert (
+        plain_quote("If a value of $K_{eq} = 0.6$ (the value)")
+        == "If a value of K_eq = 0.6 (the value)"
+    )

@@ -50,3 +50,10 @@ def test_link_cells():
     out = html_table([{"where": Link("III <C>", "hopkins3#claim-4"), "doc": Link("x", "errata")}])
     assert '<td><a href="hopkins3.html#claim-4">III &lt;C&gt;</a></td>' in out
     assert '<a href="errata.html">x</a>' in out
+
+
+def test_code_cells():
+    from nlservo.report import Code
+
+    out = html_table([{"f": Code("$$x < 1$$")}])
+    assert "<td><code>$$x &lt; 1$$</code></td>" in out

@@ -6,12 +6,13 @@ derived, so no chapter types one. ``record_claim`` fills the claims registry tha
 "Claims and verdicts" page renders.
 """
 
-from ._claims import ClaimResult, claims_dir, load_claim_results, record_claim
-from ._table import Link, html_table
+from ._claims import ClaimResult, claims_dir, load_claim_results, plain_quote, record_claim
+from ._table import Code, Link, html_table
 from ._verdict import Comparison, Verdict, combine, compare, judge_checks
 
 __all__ = [
     "ClaimResult",
+    "Code",
     "Comparison",
     "Link",
     "Verdict",
@@ -21,5 +22,6 @@ __all__ = [
     "html_table",
     "judge_checks",
     "load_claim_results",
+    "plain_quote",
     "record_claim",
 ]

@@ -12,12 +12,13 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from ._verdict import Comparison, Verdict
 
-__all__ = ["ClaimResult", "claims_dir", "load_claim_results", "record_claim"]
+__all__ = ["ClaimResult", "claims_dir", "load_claim_results", "plain_quote", "record_claim"]
 
 ENV_VAR = "NLSERVO_CLAIMS_DIR"
 
@@ -42,6 +43,47 @@ class ClaimResult:
     section: str
     note: str = ""
     knife_edge: str = ""
+
+
+_TEX_GLYPHS = {
+    "\\nabla": "∇",
+    "^2": "²",
+    "_{eq}": "_eq",
+    "\\pm": "±",
+    "\\zeta": "ζ",
+    "\\sigma": "σ",
+    "\\delta": "δ",
+    "\\lambda": "λ",
+    "\\beta": "β",
+}
+
+
+def plain_quote(text: str) -> str:
+    r"""A quoted thesis sentence for display: the OCR's inline TeX shown as plain text.
+
+    ``data/claims.csv`` keeps each sentence as the OCR prints it, inline ``$...$`` included
+    (often garbled: the OCR's ``\nabla`` is usually Hopkins' sigma). Shown as prose or in a
+    table, that TeX would either be typeset wrongly or appear raw; this keeps the OCR's glyphs
+    and drops the markup.
+
+    Examples
+    --------
+    >>> plain_quote("vertical lines at  $\\nabla = 0.707$ .")
+    'vertical lines at ∇ = 0.707.'
+    """
+
+    def untex(m: re.Match) -> str:
+        t = m.group(1).strip()
+        for tex, glyph in _TEX_GLYPHS.items():
+            t = t.replace(tex, glyph)
+        return t.replace("{", "").replace("}", "").replace("\\", "")
+
+    if "$$" in text:
+        raise ValueError(
+            "text holds a display equation: show it as code (nlservo.report.Code), not as prose"
+        )
+    out = re.sub(r"\s+", " ", re.sub(r"\$([^$]*)\$", untex, text))
+    return out.replace(" .", ".").replace(" ,", ",").strip()
 
 
 def claims_dir() -> Path | None:

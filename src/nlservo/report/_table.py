@@ -8,7 +8,13 @@ import numbers
 from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
-__all__ = ["Link", "html_table"]
+__all__ = ["Code", "Link", "html_table"]
+
+
+class Code(NamedTuple):
+    """A table cell shown as code (monospace, not typeset): an OCR formula, an identifier."""
+
+    text: str
 
 
 class Link(NamedTuple):
@@ -49,6 +55,8 @@ def _cell(value: object) -> str:
     """The escaped HTML of one cell."""
     if isinstance(value, Link):
         return value.html()
+    if isinstance(value, Code):
+        return f"<code>{html.escape(value.text)}</code>"
     if isinstance(value, float) and math.isnan(value):
         return ""
     return html.escape(str(value))
@@ -74,7 +82,7 @@ def html_table(
     ----------
     rows : sequence of mapping
         The table rows; each maps a column name to its value (shown with ``str``; a float NaN is
-        shown as an empty cell; a :class:`Link` as a link).
+        shown as an empty cell; a :class:`Link` as a link, a :class:`Code` as code).
     columns : sequence of str, optional
         The columns to show, in order (default: the keys of the first row).
     caption : str
