@@ -7,8 +7,12 @@ The library behind the executable book that re-derives
 * A. Ito, *Some aspects on non-linear control systems*, M.Eng. thesis, McMaster University,
   1965.
 
-Each idea lives in a small private module (``_elements``, ``_simulate``, ...) and is
-re-exported here; ``__all__`` lists the public names.
+The general engine -- anything that works for any plant or element -- lives in small private
+modules (``_elements``, ``_simulate``, ...) re-exported here; ``__all__`` lists its public
+names. The reproductions are subpackages, :mod:`nlservo.hopkins` and :mod:`nlservo.ito` (what
+takes Hopkins' zeta, a thesis table or a thesis case), beside :mod:`nlservo.hardware` (the
+analog-computer circuit models) and :mod:`nlservo.report` (tables, verdicts, claims). Thesis
+code imports the engine; the engine never imports a subpackage.
 """
 
 from __future__ import annotations
@@ -113,18 +117,14 @@ __all__ += [
     "DecelerationTrajectory",
     "DropoutScan",
     "EquivalentSecondOrder",
-    "GapMap",
     "OneReversal",
-    "SettlingGap",
     "approximate_deceleration",
     "best_dropout",
     "curve_distance",
     "dropout_scan",
     "equivalent_damping",
     "one_reversal",
-    "optimality_gap_map",
     "phase_curve",
-    "settling_gap",
     "velocity_limit",
 ]
 # phaseplane
@@ -141,86 +141,10 @@ from ._pell import (  # noqa: E402
 )
 
 __all__ += ["PellTrajectory", "mean_velocity_times", "pell_center", "pell_step", "pell_trajectory"]
-# Thesis and hardware subpackages. Their names are also re-exported flat below, for the
-# chapters that still import them from nlservo; they will be dropped from the flat namespace.
+# The reproductions and the circuit models are subpackages (their names are not flat here).
 from . import hardware, hopkins, ito, report  # noqa: E402
-from .hopkins import (  # noqa: E402
-    CellComparison,
-    DesignMap,
-    Fig3Construction,
-    MetricCell,
-    MetricsComparison,
-    PellConvergence,
-    PhasePoint,
-    ScalingConstruction,
-    ServoAcceleration,
-    ServoDesign,
-    TableComparison,
-    TimeLag,
-    compare_metrics_table,
-    compare_with_table,
-    design_for_servo,
-    design_map,
-    fit_dropout,
-    fit_time_lag,
-    fit_time_scale,
-    graphical_b_to_overshoot,
-    graphical_bounds,
-    graphical_error,
-    hopkins_elements,
-    hopkins_plant,
-    hopkins_responses,
-    linear_overshoot,
-    pell_convergence,
-    pell_response,
-    pell_rule_rms,
-    percent_consistency,
-    phase_plane_construction,
-    printed_crossing_time,
-    reading_tolerance,
-    scaling_construction,
-    servo_acceleration,
-)
 
 __all__ += ["hardware", "hopkins", "ito", "report"]
-# flat thesis names, kept while the chapters import them from nlservo
-__all__ += [
-    "CellComparison",
-    "DesignMap",
-    "Fig3Construction",
-    "MetricCell",
-    "MetricsComparison",
-    "PhasePoint",
-    "ScalingConstruction",
-    "TableComparison",
-    "compare_metrics_table",
-    "compare_with_table",
-    "design_map",
-    "fit_dropout",
-    "fit_time_scale",
-    "graphical_bounds",
-    "graphical_error",
-    "hopkins_elements",
-    "hopkins_plant",
-    "hopkins_responses",
-    "linear_overshoot",
-    "percent_consistency",
-    "phase_plane_construction",
-    "printed_crossing_time",
-    "scaling_construction",
-    "ServoDesign",
-    "TimeLag",
-    "design_for_servo",
-    "fit_time_lag",
-    "graphical_b_to_overshoot",
-    "pell_rule_rms",
-    "reading_tolerance",
-    "PellConvergence",
-    "ServoAcceleration",
-    "pell_convergence",
-    "pell_response",
-    "servo_acceleration",
-]
 # random_input
 from ._keq import (  # noqa: E402
     EQ30,
@@ -241,54 +165,26 @@ from ._random_loop import (  # noqa: E402
 )
 from ._random_process import GaussianSpectrum  # noqa: E402
 from ._spectral import brown_nilsson_i3  # noqa: E402
-from .hopkins import (  # noqa: E402
-    CellCheck,
-    GapMap,
-    KeqTableCheck,
-    OperatingPoint,
-    SettlingComparison,
-    SettlingGap,
-    check_keq_tables,
-    error_spectrum,
-    least_error_operating_point,
-    operating_point,
-    optimality_gap_map,
-    rms_error,
-    settling_comparison,
-    settling_gap,
-    zeta_least_error,
-)
 
 __all__ += [
     "EQ30",
-    "CellCheck",
     "GaussianSpectrum",
     "HistogramCheck",
     "KeqEstimate",
-    "KeqTableCheck",
     "KeqTerms",
-    "OperatingPoint",
     "OutputDensity",
     "RandomLoopResult",
     "SampledLoop",
-    "SettlingComparison",
     "branch_probability",
     "brown_nilsson_i3",
-    "check_keq_tables",
-    "error_spectrum",
     "held_fraction",
     "keq",
     "keq_monte_carlo",
     "keq_terms",
-    "least_error_operating_point",
     "loop_difference",
-    "operating_point",
     "output_density",
-    "rms_error",
-    "settling_comparison",
     "simulate_random_loop",
     "simulate_sampled_loop",
-    "zeta_least_error",
 ]
 # locus
 from ._locus import (  # noqa: E402
@@ -344,88 +240,7 @@ __all__ += [
     "oscillation_sweep",
     "oscillations",
 ]
-# hardware
-from .hardware import (  # noqa: E402
-    CircuitOscillation,
-    CircuitResponse,
-    ComparatorElement,
-    DeadZoneBacklash,
-    DeadZoneLimiter,
-    Diode,
-    DiodeBacklash,
-    DiodeLimiter,
-    FeedbackLimiter,
-    Integrator,
-    LatchedCurve,
-    NarrowBandpass,
-    NoiseGenerator,
-    OnOffDeadZone,
-    OpAmp,
-    RegenerativeComparator,
-    ScaledPatch,
-    StaticCurve,
-    Summer,
-    VariableGainAmplifier,
-    computer_plant,
-    ideal_backlash,
-    line_spectrum,
-    lumped_lag,
-    max_shifts,
-    rescale_time,
-    scale_patch,
-    simulate_circuit,
-)
-from .hopkins import HOPKINS_IMPERFECTIONS, hopkins_sensitivity  # noqa: E402
-from .ito import (  # noqa: E402
-    ITO_IMPERFECTIONS,
-    ITO_LOOP_NOISE_GAINS,
-    ItoCase,
-    ito_cases,
-    ito_sensitivity,
-)
-
-__all__ += [
-    "CircuitOscillation",
-    "CircuitResponse",
-    "ComparatorElement",
-    "DeadZoneBacklash",
-    "DeadZoneLimiter",
-    "Diode",
-    "DiodeBacklash",
-    "DiodeLimiter",
-    "FeedbackLimiter",
-    "HOPKINS_IMPERFECTIONS",
-    "ITO_IMPERFECTIONS",
-    "ITO_LOOP_NOISE_GAINS",
-    "Integrator",
-    "ItoCase",
-    "LatchedCurve",
-    "NarrowBandpass",
-    "NoiseGenerator",
-    "OnOffDeadZone",
-    "OpAmp",
-    "RegenerativeComparator",
-    "ScaledPatch",
-    "StaticCurve",
-    "Summer",
-    "VariableGainAmplifier",
-    "computer_plant",
-    "hopkins_sensitivity",
-    "ideal_backlash",
-    "ito_cases",
-    "ito_sensitivity",
-    "line_spectrum",
-    "lumped_lag",
-    "max_shifts",
-    "rescale_time",
-    "scale_patch",
-    "simulate_circuit",
-]
 # data
 from . import data  # noqa: E402
 
 __all__ += ["data"]
-# book rendering
-from .report import html_table  # noqa: E402
-
-__all__ += ["html_table"]
