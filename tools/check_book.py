@@ -218,7 +218,6 @@ _REFRESH = re.compile(r'<meta http-equiv="refresh" content="\d+;\s*url=([^"]+)"'
 _PIPE = re.compile(r"\|\s*:?[-—–]{1,}:?\s*\|\s*:?[-—–]{1,}:?\s*\||^\s*\|(?:[^|\n]*\|){3,}\s*$")
 
 
-
 @dataclass
 class PageReport:
     name: str
