@@ -223,6 +223,7 @@ class AffineFlow:
         # rows M^(j-1) / j!, flattened: S(delta) = sum_j delta^j M^(j-1) / j! is one product
         self._scaled_powers = (self._inv_fact[:, None, None] * powers).reshape(K, n * n)
         self._anchor_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self._window_cache: dict[bytes, object] = {}
         self._output_cache: dict[tuple[bytes, bytes, int], tuple] = {}
         if math.isfinite(self.H):
             c = self.H ** np.arange(1, K + 1) * self._inv_fact
@@ -233,6 +234,8 @@ class AffineFlow:
             step = np.eye(n + 1)
             step[:n, :n], step[:n, n] = self._phi_H, self._g_H
             self._step_powers = [step]  # step^(2^j), grown on demand
+            self._hex_powers: list[list[np.ndarray]] = []  # step^(d 16^i), d = 1..15
+            self._far_cache: dict[tuple[bytes, int], np.ndarray] = {}
 
     def transition(self, tau: np.ndarray) -> np.ndarray:
         """Batched augmented exponentials, shape (len(tau), n+1, n+1)."""
@@ -249,12 +252,44 @@ class AffineFlow:
         while len(self._step_powers) < nbits:
             P = self._step_powers[-1]
             self._step_powers.append(P @ P)
-        for j in range(nbits):
-            sel = ((ks >> j) & 1).astype(bool)
-            if np.any(sel):
-                z[sel] = z[sel] @ self._step_powers[j].T
+        if ks.size <= 4:  # a few anchors (a switching state, a root): base-16 digits of k
+            key0 = x0.tobytes()
+            for i, k in enumerate(ks.tolist()):
+                hit = self._far_cache.get((key0, k))
+                if hit is not None:
+                    z[i, :n] = hit
+                    continue
+                zi, digit = z[i], 0
+                while k:
+                    k, d = divmod(k, 16)
+                    if d:
+                        zi = self._hex_power(digit, d) @ zi
+                    digit += 1
+                z[i] = zi
+                if len(self._far_cache) > 64:
+                    self._far_cache.clear()
+                self._far_cache[(key0, int(ks[i]))] = zi[:n].copy()
+        else:
+            for j in range(nbits):
+                sel = ((ks >> j) & 1).astype(bool)
+                if np.any(sel):
+                    z[sel] = z[sel] @ self._step_powers[j].T
         xs = z[:, :n]
         return xs, xs @ self._Mi.T + self._bi
+
+    def _hex_power(self, digit: int, d: int) -> np.ndarray:
+        """``step^(d 16^digit)``, d = 1..15, tabulated on first use."""
+        while len(self._hex_powers) <= digit:
+            j = 4 * len(self._hex_powers)
+            while len(self._step_powers) <= j:
+                P = self._step_powers[-1]
+                self._step_powers.append(P @ P)
+            base = self._step_powers[j]
+            row = [base]
+            for _ in range(14):
+                row.append(row[-1] @ base)
+            self._hex_powers.append(row)
+        return self._hex_powers[digit][d - 1]
 
     def _anchors(self, x0: np.ndarray, kmax: int) -> tuple[np.ndarray, np.ndarray]:
         """States at k H, k = 0..kmax, and their derivatives M x + b."""
@@ -291,7 +326,10 @@ class AffineFlow:
             k = np.zeros(tau.size, dtype=np.int64)
         kmax = int(k.max()) if tau.size else 0
         if kmax > self._MAX_ANCHORS:
-            ku, inv = np.unique(k, return_inverse=True)
+            if k.size == 1:
+                ku, inv = k, np.zeros(1, dtype=np.int64)
+            else:
+                ku, inv = np.unique(k, return_inverse=True)
             xs, f = self._far_anchors(x0, ku)
             xs, f, k = xs[inv], f[inv], np.arange(k.size)
             delta = tau - ku[inv] * self.H
@@ -327,7 +365,7 @@ class AffineFlow:
             or tau.size == 0
             or float(np.max(tau)) <= self._MAX_ANCHORS * self.H
         ):
-            return self.states(x0, tau)
+            return self._window_states(x0, tau)
         modal = self._modal()
         if modal is None:
             return self.states(x0, tau)
@@ -337,18 +375,101 @@ class AffineFlow:
             z = np.exp(np.outer(tau, lam)) * w
         return (z @ V.T).real + x_eq
 
+    def _window_states(self, x0: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """:meth:`states` on a search window that recurs (the first window of every segment
+        of a branch is the same grid): from the second request on, by the transitions
+        ``x(tau_j) = Phi(tau_j) x0 + gamma(tau_j)`` tabulated from the same series (the series
+        is affine in ``x0``: gamma from 0, the columns of Phi from the unit vectors), one
+        product instead of the anchors and the series."""
+        if tau.size < 2:
+            return self.states(x0, tau)
+        key = tau.tobytes()
+        cache = self._window_cache
+        hit = cache.get(key)
+        if hit is None:
+            cache[key] = False  # seen once: tabulate on the next request
+            return self.states(x0, tau)
+        if hit is False:
+            n = self.n
+            gam = self.states(np.zeros(n), tau)
+            phi = np.stack([self.states(np.eye(n)[j], tau) - gam for j in range(n)], axis=2)
+            if len(cache) > 16:
+                cache.clear()
+            hit = cache[key] = (phi, gam)
+        phi, gam = hit
+        return phi @ np.asarray(x0, dtype=float) + gam
+
     def _modal(self):
         if not hasattr(self, "_modal_cache"):
             out = None
             try:
-                lam, V = np.linalg.eig(self.M)
+                # in the balanced coordinates when M is balanced: a companion form's
+                # eigenvectors (a Vandermonde matrix) are hopelessly ill-conditioned, the
+                # balanced ones are not; the scaling is by powers of two, so exact
+                lam, V = np.linalg.eig(self._Mi)
                 if np.linalg.cond(V) < 1e6 and np.min(np.abs(lam)) > 1e-12 * self.spectral_radius:
-                    x_eq = -np.linalg.solve(self.M, self.b)
-                    out = (lam, V, np.linalg.inv(V), x_eq)
+                    z_eq = -np.linalg.solve(self._Mi, self._bi)
+                    Vinv = np.linalg.inv(V)
+                    if self._scale is not None:
+                        sc = self._scale
+                        V, Vinv, z_eq = sc[:, None] * V, Vinv / sc[None, :], sc * z_eq
+                    out = (lam, V, Vinv, z_eq)
             except np.linalg.LinAlgError:
                 out = None
             self._modal_cache = out
         return self._modal_cache
+
+    # Largest grid the modal crossing search keeps per flow (points; 16 bytes per point and mode).
+    _MODAL_GRID_MAX = 20_000
+
+    def modal_grid(self) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """The crossing-search grid of the modal solution, shared by every segment of this flow.
+
+        Offsets ``tau_j`` from 0 to ``T = 50 / min|Re(lambda)|``, spaced ``0.5 / rho(tau)`` where
+        ``rho(tau)`` is the largest ``|lambda|`` of the modes still alive there
+        (``Re(lambda) tau > -50``), with the exponentials ``exp(lambda_i tau_j)``: a segment of
+        this branch from any state is ``e(tau) = e_inf + Re(E @ beta)``, one product. Returns
+        ``(taus, E, T)``, or None when the flow has no well-conditioned modal form, is not
+        asymptotically stable, or the grid would exceed ``_MODAL_GRID_MAX`` points (a slowly
+        decaying oscillation).
+        """
+        if not hasattr(self, "_modal_grid_cache"):
+            self._modal_grid_cache = self._build_modal_grid()
+        return self._modal_grid_cache
+
+    def _build_modal_grid(self):
+        modal = self._modal()
+        if modal is None or self.n == 0:
+            return None
+        lam = modal[0]
+        if float(np.max(lam.real)) >= 0.0:
+            return None
+        dies = 50.0 / -lam.real  # the offset where each mode has decayed by e^-50
+        order = np.argsort(dies)
+        bps = np.concatenate([[0.0], dies[order]])
+        mags = np.abs(lam)[order]
+        # on [bps[i], bps[i+1]) the modes order[i:] are alive
+        live_max = np.maximum.accumulate(mags[::-1])[::-1]
+        steps = 0.5 / live_max
+        lengths = np.diff(bps)
+        counts = np.ceil(lengths / steps)
+        if float(np.sum(counts)) > self._MODAL_GRID_MAX:
+            return None
+        parts = [
+            bps[i] + steps[i] * np.arange(int(counts[i])) for i in range(lam.size) if counts[i]
+        ]
+        taus = np.concatenate([*parts, [bps[-1]]])
+        taus = taus[np.concatenate([[True], np.diff(taus) > 0])]
+        with np.errstate(under="ignore"):
+            E = np.exp(np.outer(taus, lam))
+        return taus, E, float(bps[-1])
+
+    def modal_output(self, x0: np.ndarray, c: np.ndarray) -> tuple[float, np.ndarray]:
+        """``(y_inf, beta)`` with ``c @ x(tau) = y_inf + Re(sum_i beta_i exp(lambda_i tau))`` in
+        the modal form (see :meth:`modal_grid`); requires a modal form."""
+        lam, V, Vinv, x_eq = self._modal()
+        w = Vinv @ (np.asarray(x0, dtype=float) - x_eq)
+        return float(c @ x_eq), (np.asarray(c) @ V) * w
 
     def output_at(self, x0: np.ndarray, c: np.ndarray, tau: float) -> tuple[float, float]:
         """``(c @ x(tau), c @ x'(tau))`` for one offset, as Python floats.

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -189,7 +189,7 @@ def _first_crossing(
     restart: bool = False,
     t_start: float = 0.0,
     g_scalar: Callable[[float], tuple[float, float]] | None = None,
-    start_derivs: Sequence[tuple[float, float]] | None = None,
+    start_derivs: Iterable[tuple[float, float]] | None = None,
     start_tol: float | None = None,
 ) -> float | None:
     """First ``tau`` in [0, tau_max] where ``s(tau)`` crosses from negative to >= 0.
@@ -246,29 +246,186 @@ def _first_crossing(
                     return 0.0
                 s = s.copy()
                 s[0] = max(s[0], 0.0)
-        for k in range(taus.size - 1):
-            a, b = taus[k], taus[k + 1]
-            if s[k] >= 0.0:
-                # On the threshold at the start, moving away: the crossing needs s < 0 first.
-                if s[k + 1] >= 0.0 and sd[k] < 0.0 < sd[k + 1]:
-                    m = rate_root(a, b, 1.0)
-                    if s_only(m) < 0.0:
-                        return root(m, b)
-                continue
-            if s[k + 1] >= 0.0:
-                return root(a, b)
-            if sd[k] > 0.0 > sd[k + 1]:
-                # An interior maximum: it can reach the threshold only if the tangent lines
-                # at the two ends (an upper bound near a maximum, where s is concave) do.
-                denom = sd[k] - sd[k + 1]
-                tau_x = (s[k + 1] - s[k] + sd[k] * a - sd[k + 1] * b) / denom
-                if s[k] + sd[k] * (tau_x - a) < 0.0:
-                    continue
-                m = rate_root(a, b, -1.0)
-                if s_only(m) >= 0.0:
-                    return root(a, m)
+        tau = _scan_cells(taus, s, sd, root, rate_root, s_only)
+        if tau is not None:
+            return tau
         t_lo = float(taus[-1])
     return None
+
+
+def _scan_cells(
+    taus: np.ndarray,
+    s: np.ndarray,
+    sd: np.ndarray,
+    root: Callable[[float, float], float],
+    rate_root: Callable[[float, float, float], float],
+    s_only: Callable[[float], float],
+) -> float | None:
+    """The first crossing of ``s`` from negative to >= 0 between the grid points ``taus``.
+
+    Cell by cell, as :func:`_first_crossing` describes; the cells that cannot hold a crossing
+    are ruled out by array tests, and only the rest (a sign change, a rise from the
+    threshold through a minimum, an interior maximum whose tangent lines reach the threshold)
+    are examined in order, so the answer is the one of the cell-by-cell loop.
+    """
+    s0, s1, d0, d1 = s[:-1], s[1:], sd[:-1], sd[1:]
+    neg0, pos1 = ~(s0 >= 0.0), s1 >= 0.0  # (a NaN reads as negative, as in the loop)
+    dip = ~neg0 & pos1 & (d0 < 0.0) & (d1 > 0.0)  # on the threshold, dipping below it
+    cross = neg0 & pos1
+    hump = neg0 & ~pos1 & (d0 > 0.0) & (d1 < 0.0)
+    if np.any(hump):
+        # An interior maximum can reach the threshold only if the tangent lines at the two
+        # ends (an upper bound near a maximum, where s is concave) do.
+        a, b = taus[:-1], taus[1:]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau_x = (s1 - s0 + d0 * a - d1 * b) / (d0 - d1)
+            hump &= ~(s0 + d0 * (tau_x - a) < 0.0)
+    cand = np.flatnonzero(dip | cross | hump)
+    for k in cand.tolist():
+        a, b = float(taus[k]), float(taus[k + 1])
+        if dip[k]:
+            m = rate_root(a, b, 1.0)
+            if s_only(m) < 0.0:
+                return root(m, b)
+        elif cross[k]:
+            return root(a, b)
+        else:
+            m = rate_root(a, b, -1.0)
+            if s_only(m) >= 0.0:
+                return root(a, m)
+    return None
+
+
+_MODAL_BLOCK = 512  # grid points per first block of the modal search (then growing fourfold)
+
+
+def _modal_search(
+    loop: _Loop,
+    flow: AffineFlow,
+    branch: str,
+    x0: np.ndarray,
+    trs,
+    gs,
+    modal: tuple[np.ndarray, np.ndarray, float],
+    w0: float,
+    span: float,
+):
+    """The first switching in ``[w0, span]`` on a stable branch with a well-conditioned modal
+    form, found as :func:`_first_crossing` finds it, window by window, but with ``e``, ``e'``
+    and ``e''`` on the branch's cached grid (:meth:`AffineFlow.modal_grid`) from one product
+    per block: ``e(tau) = e_inf + Re(sum_i gamma_i exp(lambda_i tau))``. Each crossing is
+    located by Newton's method on the modal form and then refined on the exact flow
+    (``output_at``) inside a bracket a few ulps wide, verified by the exact signs; the
+    switching instant is that of the exact flow to rounding. Returns ``(tau, transition)``
+    or None."""
+    taus_all, E_all, t_dead = modal
+    lam = flow._modal()[0]
+    e0, c = loop.output(branch)
+    y_inf, beta = flow.modal_output(x0, c)
+    e_inf = e0 - y_inf
+    gam = -beta
+    coef = np.stack([gam, lam * gam, lam * lam * gam], axis=1)  # e, e', e'' per mode
+
+    def rows(t: np.ndarray) -> np.ndarray:
+        with np.errstate(under="ignore"):
+            return np.exp(np.outer(t, lam))
+
+    def modal_at(t: float, first: int) -> tuple[float, float]:
+        with np.errstate(under="ignore"):
+            v = (np.exp(lam * t) @ coef[:, first : first + 2]).real
+        return (e_inf + float(v[0]) if first == 0 else float(v[0])), float(v[1])
+
+    best = None
+    j = int(np.searchsorted(taus_all, w0, side="right"))
+    t_lo, size = w0, _MODAL_BLOCK
+    n_all = taus_all.size
+    while t_lo < span:
+        limit = span if best is None else best[0]
+        if t_lo >= limit:
+            break
+        if j < n_all:
+            stop = min(n_all, j + size)
+            taus = np.concatenate([[t_lo], taus_all[j:stop]])
+            E = np.concatenate([rows(np.array([t_lo])), E_all[j:stop]])
+            j, size = stop, 4 * size
+        else:  # every mode has decayed by e^-50: e is constant to rounding, a coarse grid
+            h = max(span / 8, t_dead / 8)
+            taus = t_lo + h * np.arange(9)
+            E = rows(taus)
+        if taus[-1] >= limit:
+            keep = taus < limit
+            taus = np.append(taus[keep], limit)
+            E = np.concatenate([E[keep], rows(np.array([limit]))])
+        if taus.size < 2:
+            break
+        vals = (E @ coef).real
+        e_grid, ed_grid = e_inf + vals[:, 0], vals[:, 1]
+        for tr, (_g, g1) in zip(trs, gs, strict=True):
+            limit = taus[-1] if best is None else best[0]
+            if limit <= t_lo:
+                continue
+            d, thr = float(tr.direction), tr.threshold
+            sel = taus <= limit
+            s_grid, sd_grid = d * (e_grid[sel] - thr), d * ed_grid[sel]
+
+            def f_modal(t, _d=d, _thr=thr):
+                e, ed = modal_at(t, 0)
+                return _d * (e - _thr), _d * ed
+
+            def root(a, b, _f=f_modal, _g1=g1):
+                return _refine_root(_f, _g1, a, b)
+
+            def rate_root(a, b, sign, _d=d):
+                return _newton_bracketed(
+                    lambda t: tuple(sign * _d * v for v in modal_at(t, 1)), a, b
+                )
+
+            def s_only(t, _g1=g1):
+                return _g1(t)[0]
+
+            tau = _scan_cells(taus[sel], s_grid, sd_grid, root, rate_root, s_only)
+            if tau is not None and (best is None or tau < best[0]):
+                best = (tau, tr)
+        if best is not None:
+            break
+        t_lo = float(taus[-1])
+    return best
+
+
+def _refine_root(
+    f_modal: Callable[[float], tuple[float, float]],
+    f_exact: Callable[[float], tuple[float, float]],
+    a: float,
+    b: float,
+) -> float:
+    """Root of the exact ``s`` in ``[a, b]``: Newton's method on the modal form first (cheap,
+    accurate to ``cond(V) eps``), then on the exact flow inside a bracket around that root
+    whose end signs the exact flow confirms; the whole cell if they are never confirmed."""
+    t_m = _newton_bracketed(f_modal, a, b)
+    lo, hi = a, b
+    lo_ok = hi_ok = False
+    delta = 64 * np.finfo(float).eps * max(1.0, abs(t_m))
+    for _ in range(4):
+        if not lo_ok:
+            cand = t_m - delta
+            if cand <= a:
+                lo, lo_ok = a, True
+            elif f_exact(cand)[0] < 0.0:
+                lo, lo_ok = cand, True
+        if not hi_ok:
+            cand = t_m + delta
+            if cand >= b:
+                hi, hi_ok = b, True
+            elif f_exact(cand)[0] >= 0.0:
+                hi, hi_ok = cand, True
+        if lo_ok and hi_ok:
+            break
+        delta *= 1000.0
+    if not lo_ok:
+        lo = a
+    if not hi_ok:
+        hi = b
+    return _newton_bracketed(f_exact, lo, hi)
 
 
 def _newton_bracketed(f: Callable[[float], tuple[float, float]], a: float, b: float) -> float:
@@ -711,6 +868,12 @@ def _error_derivatives(
     return out
 
 
+def _scaled_derivs(derivs: Callable[[], list[tuple[float, float]]], d: float, skip: int):
+    """``(d s^(k), scale_k)`` from ``derivs()[skip:]``, computed only when iterated."""
+    for v, sc in derivs()[skip:]:
+        yield d * v, sc
+
+
 def _start_tol(loop: _Loop, branch: str, x: np.ndarray, threshold: float) -> float:
     """Rounding level of ``e - threshold`` for a state given by the caller."""
     e0, c = loop.output(branch)
@@ -913,7 +1076,14 @@ def simulate(
             h = loop.scan_step(flow, span)
             trs = element.transitions(branch)
             error_on = _error_evaluator(loop, flow, branch, x_now)
-            derivs = _error_derivatives(loop, flow, branch, x_now)
+            # the derivatives at the start decide only a start on a threshold: on demand
+            derivs_cache: list = []
+
+            def derivs(_x=x_now, _flow=flow, _branch=branch, _c=derivs_cache):
+                if not _c:
+                    _c.append(_error_derivatives(loop, _flow, _branch, _x))
+                return _c[0]
+
             # At t = 0 the state is the caller's, not a computed switching state: it is on a
             # threshold only if e equals it to rounding (r = 1e-12 from rest is not r = 0).
             strict = t_now == 0.0 and branch0 is None
@@ -938,7 +1108,14 @@ def simulate(
             # evaluated far beyond its first switching: an unstable branch would overflow.
             w0, width = 0.0, _CHUNK * h
             unstable = flow.n > 0 and float(np.max(flow.eigenvalues.real)) > 0.0
+            modal = None if unstable or any(tr.on_rate for tr in trs) else flow.modal_grid()
             while best is None and w0 < span:
+                if modal is not None and w0 > 0.0:
+                    # After the first window (where the exact series decides a start on a
+                    # threshold), on a stable branch with a modal form: the rest of the
+                    # segment in a few products on the branch's own cached grid.
+                    best = _modal_search(loop, flow, branch, x_now, trs, gs, modal, w0, span)
+                    break
                 if unstable and w0 > 0:  # no switching up to w0: has the state run away?
                     _check_bounded(loop, flow, branch, x_now, t_now, t_now + w0, t_end)
                 w1 = min(span, w0 + width)
@@ -959,7 +1136,7 @@ def simulate(
                             immediate_ok=True,
                             t_start=w0,
                             g_scalar=g1,
-                            start_derivs=[(d * v, sc) for v, sc in derivs[int(tr.on_rate) :]],
+                            start_derivs=_scaled_derivs(derivs, d, int(tr.on_rate)),
                             start_tol=(
                                 _start_tol(loop, branch, x_now, tr.threshold)
                                 if strict and not tr.on_rate
