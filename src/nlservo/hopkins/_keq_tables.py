@@ -20,10 +20,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import scipy.special
-
 from .._elements import HysteresisLimiter
-from .._keq import KeqTerms
+from .._keq import _Q, KeqTerms, _Phi, _phi  # the normal density and its tails
 from ..data import half_unit
 from ..report import html_table
 from ._eq35 import rms_error
@@ -32,18 +30,6 @@ __all__ = ["CellCheck", "KeqTableCheck", "check_keq_tables"]
 
 Ref = tuple[int, str]  # (table, column) on the same sigma row
 Key = tuple[int, float, str]  # (table, sigma, column)
-
-
-def _phi(x: float) -> float:
-    return math.exp(-0.5 * x * x) / math.sqrt(2 * math.pi)
-
-
-def _Phi(x: float) -> float:
-    return float(scipy.special.ndtr(x))
-
-
-def _Q(x: float) -> float:
-    return float(scipy.special.ndtr(-x))
 
 
 @dataclass(frozen=True)
