@@ -474,25 +474,11 @@ def check_keq_tables(
         hu = halfulp[key]
         ex = _exact(n, col, s, S1, S2)
         rule = rules[(n, col)]
+        label = f"sigma = {_text_sigma(tables[n], s)}"
         if s == 0.0:  # limit rows: nothing to compute from
             st = "agrees" if abs(v - ex) <= hu * (1 + 1e-9) else "slip"
             status[key], fromin[key] = st, ex
-            cells.append(
-                CellCheck(
-                    n,
-                    rn,
-                    s,
-                    f"sigma = {_text_sigma(tables[n], s)}",
-                    col,
-                    text,
-                    v,
-                    ex,
-                    ex,
-                    hu,
-                    st,
-                    ex,
-                )
-            )
+            cells.append(CellCheck(n, rn, s, label, col, text, v, ex, ex, hu, st, ex))
             continue
         ins = [(it, s, ic) for it, ic in rule.inputs]
         if any(i not in printed for i in ins):
@@ -541,22 +527,7 @@ def check_keq_tables(
             tol_r = hu + _propagated(rule.func, x1, [halfulp[i] for i in ins])
             if abs(v - fr) <= 10 * tol_r:
                 expected = fr  # computed from the right value of a misprinted input
-        cells.append(
-            CellCheck(
-                n,
-                rn,
-                s,
-                f"sigma = {_text_sigma(tables[n], s)}",
-                col,
-                text,
-                v,
-                ex,
-                fi,
-                tol,
-                st,
-                expected,
-            )
-        )
+        cells.append(CellCheck(n, rn, s, label, col, text, v, ex, fi, tol, st, expected))
 
     # Table 21: Eq. 35 (three-figure slide-rule results: one unit of the last digit allowed)
     t21 = tables[21]
