@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from nlservo._backlash import Backlash, held
+from nlservo import Backlash
+from nlservo._backlash import held  # the held-branch name (internal)
 
 
 def steady_output(bl, A, theta):

@@ -9,8 +9,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-from nlservo import HysteresisLimiter, Relay, Saturation, simulate
-from nlservo._piecewise import Hysteresis, PiecewiseLinear, traced_describing_function
+from nlservo import (
+    Hysteresis,
+    HysteresisLimiter,
+    PiecewiseLinear,
+    Relay,
+    Saturation,
+    simulate,
+    traced_describing_function,
+)
 
 
 def fourier_df(el, A):
