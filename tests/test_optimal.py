@@ -407,9 +407,9 @@ def test_zero_step_is_trivial():
     [
         ((control.tf([1], [1, 1, 1]), 0.5, 1.0), "real poles"),
         ((control.tf([1], [1, -1, 0]), 0.5, 1.0), "<= 0"),
-        ((hopkins(1.0), 0.0, 1.0), "umax must be"),
-        ((hopkins(1.0), -1.0, 1.0), "umax must be"),
-        ((hopkins(1.0), float("nan"), 1.0), "umax must be"),
+        ((hopkins(1.0), 0.0, 1.0), "level must be"),
+        ((hopkins(1.0), -1.0, 1.0), "level must be"),
+        ((hopkins(1.0), float("nan"), 1.0), "level must be"),
         ((hopkins(1.0), 0.5, float("inf")), "r must be"),
         ((control.tf([1], [1, 3, 2]), 0.5, 1.0), r"\|r\| < umax \* \|G\(0\)\| = 0\.25 "),
         ((control.tf([1], [1, 3, 2]), 0.5, -0.25), r"\|r\| <"),  # at the limit
@@ -496,3 +496,22 @@ def test_result_switching_curve_type0_and_others():
     # at rest at the target already: sampled on [-1, 1]
     rest = time_optimal(hopkins(1.0), 0.5, 0.0)
     assert rest.switching_curve.e[0] == -1.0 and rest.switching_curve.e[-1] == 1.0
+
+
+def test_the_bound_is_called_level_and_umax_still_works():
+    import warnings
+
+    import control
+
+    from nlservo import time_optimal, velocity_limit
+
+    plant = control.tf([1], [1, 1.6, 0])
+    new = time_optimal(plant, level=0.5, r=1.0)
+    with pytest.warns(DeprecationWarning, match="'umax' is deprecated; use 'level'"):
+        old = time_optimal(plant, umax=0.5, r=1.0)
+    assert old.final_time == new.final_time
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert velocity_limit(plant, 0.5) == velocity_limit(plant, level=0.5)
+    with pytest.raises(ValueError, match="level must be"):
+        time_optimal(plant, level=0.0, r=1.0)

@@ -52,7 +52,7 @@ def test_velocity_limit_rejects_other_types():
         velocity_limit(control.tf([1], [1, 3, 2]), 0.5)
     with pytest.raises(ValueError, match="exactly one pole at s = 0"):
         velocity_limit(control.tf([1], [1, 0, 0]), 0.5)
-    with pytest.raises(ValueError, match="umax must be"):
+    with pytest.raises(ValueError, match="level must be"):
         velocity_limit(G3, -1.0)
 
 

@@ -39,6 +39,7 @@ from ._metrics import ResponseBase
 from ._response import merge_times
 from ._types import Plant
 from ._validate import finite as _finite
+from ._validate import renamed_keywords
 
 __all__ = [
     "TimeOptimalResult",
@@ -116,9 +117,9 @@ def _real_poles(A: np.ndarray) -> np.ndarray:
 
 def _setup(plant: Plant, umax: float, r: float, x0: Sequence[float] | None) -> _Problem:
     ss = as_state_space(plant)
-    umax = _finite("umax", umax)
+    umax = _finite("level", umax)
     if umax <= 0:
-        raise ValueError(f"umax must be a finite number > 0, got {umax!r}")
+        raise ValueError(f"level must be a finite number > 0, got {umax!r}")
     r = _finite("r", r)
     n = ss.order
     poles = _real_poles(ss.A)
@@ -794,9 +795,10 @@ def _solve(prob: _Problem, starts) -> TimeOptimalResult | None:
 # --------------------------------------------------------------------------------------------
 # public: open-loop minimum-time control
 # --------------------------------------------------------------------------------------------
+@renamed_keywords(umax="level")
 def time_optimal(
     plant: Plant,
-    umax: float,
+    level: float,
     r: float,
     *,
     x0: Sequence[float] | None = None,
@@ -810,7 +812,7 @@ def time_optimal(
         Strictly proper SISO continuous-time plant with real poles ``<= 0`` (integrators
         allowed, repeated poles allowed). Its state basis is python-control's
         (``nlservo._lti.as_state_space``).
-    umax : float
+    level : float
         Control bound, ``|u| <= umax`` (> 0). Hopkins' relay controller has 0.5.
     r : float
         Target output. "Rest at the target" is the equilibrium ``A x + B u_hold = 0``,
@@ -867,6 +869,7 @@ def time_optimal(
     >>> len(res.switch_times), res.u_sequence.tolist(), res.residual < 1e-12
     (2, [0.5, -0.5, 0.5], True)
     """
+    umax = level  # the control bound (the amplifier's saturation level)
     prob = _setup(plant, umax, r, x0)
     if np.max(np.abs(prob.x0 - prob.x_target)) == 0.0:
         return _trivial_result(prob, "newton")
@@ -1091,9 +1094,10 @@ def _curve(prob: _Problem, method: str = "auto") -> SwitchingCurve:
     )
 
 
+@renamed_keywords(umax="level")
 def switching_curve(
     plant: Plant,
-    umax: float,
+    level: float,
     e_range: tuple[float, float] = (-1.0, 1.0),
     *,
     r: float = 0.0,
@@ -1106,7 +1110,7 @@ def switching_curve(
     ----------
     plant : control.TransferFunction or control.StateSpace
         Second-order plant without finite zeros, real poles ``<= 0``.
-    umax : float
+    level : float
         Control bound (> 0).
     e_range : (float, float)
         Range of the error over which the curve is sampled (``e_min < e_max``).
@@ -1162,6 +1166,7 @@ def switching_curve(
     >>> round(float(sc.edot_at(0.125 * (1 - math.log(2)))[0]), 12)
     -0.25
     """
+    umax = level  # the control bound (the amplifier's saturation level)
     prob = _setup(plant, umax, r, None)
     lo, hi = (_finite("e_range[0]", e_range[0]), _finite("e_range[1]", e_range[1]))
     if not lo < hi:
@@ -1258,9 +1263,10 @@ def _feedback_solution(prob: _Problem, method: str = "auto") -> TimeOptimalResul
     return _make_result(prob, np.array([u1, u2]), np.array([t1, t2]), "feedback")
 
 
+@renamed_keywords(umax="level")
 def time_optimal_feedback(
     plant: Plant,
-    umax: float,
+    level: float,
     r: float,
     *,
     x0: Sequence[float] | None = None,
@@ -1277,7 +1283,7 @@ def time_optimal_feedback(
     ----------
     plant : control.TransferFunction or control.StateSpace
         Second-order plant without finite zeros, real poles ``<= 0``.
-    umax : float
+    level : float
         Relay output level (> 0).
     r : float
         Step size (target output).
@@ -1308,6 +1314,7 @@ def time_optimal_feedback(
     >>> abs(fb.final_time - ol.final_time) < 1e-11, fb.residual < 1e-12
     (True, True)
     """
+    umax = level  # the control bound (the amplifier's saturation level)
     prob = _setup(plant, umax, r, x0)
     _require_phase_plane(prob, "time_optimal_feedback")
     return _feedback_solution(prob, method)

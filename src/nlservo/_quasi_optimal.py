@@ -38,6 +38,7 @@ from ._simulate import Response, simulate
 from ._types import Plant
 from ._validate import finite as _finite
 from ._validate import positive as _positive
+from ._validate import renamed_keywords
 
 __all__ = [
     "EquivalentSecondOrder",
@@ -185,7 +186,8 @@ def _velocity_state(plant: Plant, u: float) -> tuple[np.ndarray, float]:
     return x, float(alpha * (C @ nvec))
 
 
-def velocity_limit(plant: Plant, umax: float) -> float:
+@renamed_keywords(umax="level")
+def velocity_limit(plant: Plant, level: float) -> float:
     """The velocity limit ``|c'|`` of a type-1 plant under the constant input ``umax``.
 
     For ``G(s) = G1(s) / s`` with ``G1`` stable it is ``|G1(0)| umax``.
@@ -209,7 +211,8 @@ def velocity_limit(plant: Plant, umax: float) -> float:
     >>> velocity_limit(control.tf([1], [1, 2.0, 0]), 0.5)                      # U / (2 zeta)
     0.25
     """
-    umax = _positive("umax", umax)
+    umax = level  # the control bound (the amplifier's saturation level)
+    umax = _positive("level", umax)
     return abs(_velocity_state(plant, umax)[1])
 
 
@@ -292,8 +295,9 @@ def _first_rate_zero(flow: AffineFlow, x0: np.ndarray, C: np.ndarray, t_scale: f
     raise ValueError("the output rate never returns to zero under the reversed input")
 
 
+@renamed_keywords(umax="level")
 def approximate_deceleration(
-    plant: Plant, umax: float, *, num: int = 401
+    plant: Plant, level: float, *, num: int = 401
 ) -> DecelerationTrajectory:
     """The one-reversal approximation of the optimal deceleration trajectory (Hopkins IV.B).
 
@@ -308,7 +312,7 @@ def approximate_deceleration(
     ----------
     plant : control.TransferFunction or control.StateSpace
         Type-1 plant (one integrator, other poles stable), e.g. Hopkins' Eq. 11.
-    umax : float
+    level : float
         Saturation level (> 0).
     num : int
         Number of samples of the returned trajectory (>= 2).
@@ -341,7 +345,8 @@ def approximate_deceleration(
     >>> round(dec.reversal_error, 6), round(dec.duration, 6)
     (0.067379, 1.080905)
     """
-    umax = _positive("umax", umax)
+    umax = level  # the control bound (the amplifier's saturation level)
+    umax = _positive("level", umax)
     if int(num) < 2:
         raise ValueError(f"num must be an integer >= 2, got {num!r}")
     ss = as_state_space(plant)
@@ -490,9 +495,10 @@ class OneReversal:
     response: ChainedResponse
 
 
+@renamed_keywords(umax="level")
 def one_reversal(
     plant: Plant,
-    umax: float,
+    level: float,
     r: float,
     *,
     element: Element | None = None,
@@ -509,7 +515,7 @@ def one_reversal(
     ----------
     plant : control.TransferFunction or control.StateSpace
         Plant with an integrator (a type-1 plant).
-    umax : float
+    level : float
         Effort level (> 0).
     r : float
         Step (> 0).
@@ -541,7 +547,8 @@ def one_reversal(
     >>> bool(abs(one.reversal_time - opt.switch_times[0]) < 1e-9)     # exact for second order
     True
     """
-    umax = _positive("umax", umax)
+    umax = level  # the control bound (the amplifier's saturation level)
+    umax = _positive("level", umax)
     r = _positive("r", r)
     ss = as_state_space(plant)
     _, v = _velocity_state(plant, umax)
