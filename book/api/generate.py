@@ -96,7 +96,17 @@ def page(name: str) -> str:
             home = "constants"
         groups.setdefault(home, []).append(n)
     out = [f"# {title}", "", intro, ""]
-    out += ["```{eval-rst}", f".. module:: {modname}", "", ".. autosummary::", ""]
+    # The module's index entry links to #module-<name>; the theme drops that id (it merges into
+    # the page's section), so the page carries the anchor itself.
+    out += [
+        f'<span id="module-{modname}"></span>',
+        "",
+        "```{eval-rst}",
+        f".. module:: {modname}",
+        "",
+        ".. autosummary::",
+        "",
+    ]
     out += [f"   {n}" for g in groups.values() for n in g]
     out += ["```", ""]
     for home, names in groups.items():

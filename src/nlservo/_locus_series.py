@@ -1,4 +1,4 @@
-"""Ito's infinite sums C_{j,k} and S_{j,k} (Appendix II): closed forms and direct series.
+"""Ito's infinite cosine and sine sums of Appendix II: closed forms and direct series.
 
     C_{j,k}(lam, alpha) = sum_{n>=1} n^j cos(n alpha) / (1 + n^2 lam^2)^k      (j even)
     S_{j,k}(lam, alpha) = sum_{n>=1} n^j sin(n alpha) / (1 + n^2 lam^2)^k      (j odd)

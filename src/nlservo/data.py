@@ -381,8 +381,8 @@ class Table:
 
         Examples
         --------
-        >>> print(load_table("hopkins1964", 20).to_markdown().splitlines()[2])
-        | 0 | 1.00 | 1.00 |
+        >>> load_table("hopkins1964", 20).to_markdown().splitlines()[2].strip("| ").split(" | ")
+        ['0', '1.00', '1.00']
         """
         lines = [
             "| " + " | ".join(self.columns) + " |",
