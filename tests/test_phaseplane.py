@@ -212,7 +212,7 @@ def test_phase_curve_vectorised_against_crossings():
     t_sw = np.array([ev.time for ev in resp.events])
     e_sw = np.asarray(resp.e_at(t_sw))
     e = np.r_[1.0, np.linspace(0.999, 0.02, 97), e_sw]
-    t = np.r_[0.0, [float(resp.crossings(v, -1)[0]) for v in e[1:-e_sw.size]], t_sw]
+    t = np.r_[0.0, [float(resp.crossings(v, -1)[0]) for v in e[1 : -e_sw.size]], t_sw]
     np.testing.assert_allclose(phase_curve(resp, e), resp.edot_at(t), rtol=1e-12, atol=1e-15)
     # the time-optimal trajectory ends at rest at the origin
     res = time_optimal(hopkins(1.0), L, 1.0)
