@@ -48,9 +48,11 @@ book: $(STAMP)
 # Unit, property and doctests on two workers; tests/test_notebooks.py executes every notebook
 # (into the same cache, so a following `make book` executes nothing). It is collected first
 # (tests/conftest.py) and --no-loadscope-reorder keeps it first: one worker starts the notebooks
-# (two kernels) at once while the other runs the rest.
+# (two kernels) at once while the other runs the rest. --dist loadgroup hands out the other
+# tests one at a time (a file's tests can go to both workers, so the two finish together); only
+# the xdist_group files (the notebooks, the browser check's planted site) stay on one worker.
 test: $(STAMP)
-	$(BIN)/python -m pytest -p no:cacheprovider -n 2 --dist loadfile --no-loadscope-reorder
+	$(BIN)/python -m pytest -p no:cacheprovider -n 2 --dist loadgroup --no-loadscope-reorder
 
 # Needs a built book (make book) and Debian's chromium (apt-get install -y chromium).
 check-book: $(STAMP)

@@ -11,6 +11,7 @@ settings.load_profile("nlservo")
 
 
 def pytest_collection_modifyitems(items):
-    # The notebooks (tests/test_notebooks.py) are the longest file: under `make test`'s
-    # `-n 2 --dist loadfile` one worker starts them first while the other takes the rest.
+    # The notebooks (tests/test_notebooks.py, one xdist group) are the longest part: under
+    # `make test`'s `-n 2 --dist loadgroup --no-loadscope-reorder` one worker starts them first
+    # (two kernels) while the other takes the rest, test by test, and both share the tail.
     items.sort(key=lambda item: "test_notebooks.py" not in item.nodeid)

@@ -10,6 +10,9 @@ from pathlib import Path
 
 import pytest
 
+# The planted site is checked once, in one browser, by one worker (the module fixture).
+pytestmark = pytest.mark.xdist_group("check_book")
+
 TOOL = Path(__file__).resolve().parents[1] / "tools" / "check_book.py"
 spec = importlib.util.spec_from_file_location("check_book", TOOL)
 check_book = importlib.util.module_from_spec(spec)

@@ -24,7 +24,9 @@ sys.modules["execute_book"] = execute_book
 spec.loader.exec_module(execute_book)
 
 NOTEBOOKS = [p.stem for p in execute_book.toc_notebooks()]
-pytestmark = pytest.mark.notebooks
+# One worker runs them all (the module fixture executes the whole book once): `make test`
+# distributes tests one by one (--dist loadgroup) except these groups.
+pytestmark = [pytest.mark.notebooks, pytest.mark.xdist_group("notebooks")]
 
 
 @pytest.fixture(scope="module")
