@@ -50,7 +50,11 @@ sphinx:
     - sphinx-mathjax-offline
     - sphinx.ext.autodoc
     - sphinx.ext.autosummary
-    - numpydoc
+    - numpydoc_cached
+  # numpydoc with its docstring template compiled once per build (book/_ext/numpydoc_cached.py).
+  # tools/execute_book.py --write-config makes this path absolute for the generated config.
+  local_extensions:
+    numpydoc_cached: _ext
   config:
     # Jupyter Book's default extensions without sphinx_thebe (thebe is off; its script declared
     # THEBE_JS_URL twice, a console error on every page). This list replaces the defaults, so an
@@ -69,7 +73,7 @@ sphinx:
       - sphinxcontrib.bibtex
       - sphinx.ext.autodoc
       - sphinx.ext.autosummary
-      - numpydoc
+      - numpydoc_cached
     # The theme's colour mode on a first visit (unset, its script logs "invalid theme mode").
     html_context:
       default_mode: light
