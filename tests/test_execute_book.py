@@ -42,8 +42,6 @@ def eb(tmp_path, monkeypatch):
     chapter.cells = [
         nbformat.v4.new_code_cell(
             "import json, os, pathlib, time\n"
-            "import matplotlib\n"
-            "print(matplotlib.get_backend())\n"
             "value = (pathlib.Path('..') / 'src' / 'value.txt').read_text().strip()\n"
             "d = pathlib.Path(os.environ['NLSERVO_CLAIMS_DIR'])\n"
             "(d / 'c1.json').write_text(json.dumps({'section': 'chapter#x', 'value': value}))\n"
@@ -92,6 +90,10 @@ def outputs(eb, name):
 
 
 def test_runs_once_then_reuses_and_re_runs_on_a_source_change(eb):
+    # (Only here does the chapter import matplotlib: each kernel start costs a second of CPU.)
+    nb = eb._read(eb.BOOK / "chapter.ipynb")
+    nb.cells.append(nbformat.v4.new_code_cell("import matplotlib\nprint(matplotlib.get_backend())"))
+    nbformat.write(nb, eb.BOOK / "chapter.ipynb")
     assert statuses(run(eb)) == {"chapter": "executed", "claims": "executed"}
     assert "matplotlib_inline" in outputs(eb, "chapter")  # figures show in the kernels
     assert "['1']" in outputs(eb, "claims")
@@ -104,16 +106,7 @@ def test_runs_once_then_reuses_and_re_runs_on_a_source_change(eb):
     assert any("src/, data/ or constraints.txt changed" in m for m in eb.log)
 
 
-def test_a_code_change_re_runs_that_notebook_and_the_claims_page(eb):
-    run(eb)
-    nb = eb._read(eb.BOOK / "chapter.ipynb")
-    nb.cells[0].source = nb.cells[0].source.replace("value = (", "value = '3' or (")
-    nbformat.write(nb, eb.BOOK / "chapter.ipynb")
-    assert statuses(run(eb)) == {"chapter": "executed", "claims": "executed"}
-    assert "['3']" in outputs(eb, "claims")
-
-
-def test_the_claims_page_runs_after_the_chapters(eb):
+def test_a_code_change_re_runs_that_notebook_and_then_the_claims_page(eb):
     run(eb)
     assert eb.log.index("execute_book: executing claims") > max(
         i for i, m in enumerate(eb.log) if m.startswith("execute_book: chapter ")
@@ -122,11 +115,15 @@ def test_the_claims_page_runs_after_the_chapters(eb):
     (eb.CLAIMS / "stale.json").write_text(json.dumps({"section": "chapter#old", "value": "9"}))
     eb._save_state(inputs=eb.inputs_digest(), claims=eb.claims_digest())
     nb = eb._read(eb.BOOK / "chapter.ipynb")
-    nb.cells[0].source += "\n"
+    nb.cells[0].source = nb.cells[0].source.replace("value = (", "value = '3' or (")
     nbformat.write(nb, eb.BOOK / "chapter.ipynb")
-    run(eb)
+    eb.log.clear()
+    assert statuses(run(eb)) == {"chapter": "executed", "claims": "executed"}
+    assert eb.log.index("execute_book: executing claims") > max(
+        i for i, m in enumerate(eb.log) if m.startswith("execute_book: chapter ")
+    )
     assert not (eb.CLAIMS / "stale.json").exists()
-    assert "'9'" not in outputs(eb, "claims")
+    assert "['3']" in outputs(eb, "claims")  # the claims page saw the new verdict only
 
 
 def test_a_failing_cell_fails_and_is_not_cached(eb):
