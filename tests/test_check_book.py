@@ -134,7 +134,11 @@ def test_planted_regression_is_reported(reports, name):
 
 def test_only_the_planted_problem_is_reported(reports):
     # A planted regression does not drag unrelated failures along (the checks are specific).
-    for name in ("raw_tex", "pipe_text", "broken_anchor", "chapter_nofig"):
+    # One tab loads page after page: a page's problems do not leak into the next (the pages
+    # are checked in name order, so broken_link follows broken_image's three failures).
+    single = ("raw_tex", "pipe_text", "broken_anchor", "broken_link", "chapter_nofig",
+              "chapter_nocaption", "chapter_code_wall", "console_error", "math_error")  # fmt: skip
+    for name in single:
         assert len(reports[name].failures) == 1, check_book.format_report(reports[name])
 
 

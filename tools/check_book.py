@@ -379,6 +379,7 @@ def check_site(
         context.add_init_script(
             "try { localStorage.clear(); sessionStorage.clear(); } catch (e) {}"
         )
+        tab = None
         try:
             for path in pages:
                 name = path.relative_to(root).with_suffix("").as_posix()
@@ -400,7 +401,10 @@ def check_site(
                     )
                 url = f"{server.origin}/{path.relative_to(root).as_posix()}"
                 shot = screenshots / name.replace("/", "_") if screenshots else None
-                _check_page(context, url, rep, server, root, shot)
+                tab = tab or _Tab(context, server.origin)
+                if not _check_page(tab, url, rep, server, root, shot):
+                    tab.page.close()
+                    tab = None
                 rep.seconds = time.perf_counter() - t0
                 reports.append(rep)
                 log(format_report(rep))
@@ -409,33 +413,54 @@ def check_site(
     return reports
 
 
-def _check_page(context, url, rep: PageReport, server, root, shot=None) -> None:
-    """Load ``url`` once at 1280 px, check it, then narrow the window to 390 px and check again."""
-    outside: list[str] = []
-    console: list[str] = []
-    broken: list[str] = []
+class _Tab:
+    """One browser tab that loads page after page (a new tab per page costs ~0.5 s).
 
-    def block(r):
-        outside.append(r.request.url)
+    What a page does is recorded per page: :meth:`load` empties the records first. Requests that
+    leave the book are recorded and blocked (the regex is matched by the driver itself, so only
+    they reach Python): nothing is fetched from outside.
+    """
+
+    def __init__(self, context, origin: str):
+        self.outside: list[str] = []
+        self.console: list[str] = []
+        self.broken: list[str] = []
+        self.page = page = context.new_page()
+        page.route(re.compile(rf"^(?!{re.escape(origin)}/|data:|blob:|about:)"), self._block)
+        page.on("console", lambda m: m.type == "error" and self.console.append(m.text))
+        page.on("pageerror", lambda e: self.console.append(f"uncaught: {e}"))
+        page.on(
+            "response",
+            lambda r: (
+                r.status >= 400
+                and r.url.startswith(origin)
+                and self.broken.append(f"{r.status} {r.url.replace(origin, '')}")
+            ),
+        )
+
+    def _block(self, r) -> None:
+        self.outside.append(r.request.url)
         r.abort()
 
-    page = context.new_page()
-    # Only requests that leave the book reach Python (a regex is matched by the driver itself):
-    # they are recorded and blocked, so nothing is fetched from outside.
-    page.route(re.compile(rf"^(?!{re.escape(server.origin)}/|data:|blob:|about:)"), block)
-    page.on("console", lambda m: m.type == "error" and console.append(m.text))
-    page.on("pageerror", lambda e: console.append(f"uncaught: {e}"))
-    page.on(
-        "response",
-        lambda r: (
-            r.status >= 400
-            and r.url.startswith(server.origin)
-            and broken.append(f"{r.status} {r.url.replace(server.origin, '')}")
-        ),
-    )
+    def load(self, url: str, size: tuple[int, int]) -> None:
+        """Open ``url`` in a window of ``size`` (a fresh first view: set before loading)."""
+        self.page.goto("about:blank")  # the previous page's late events stay with it
+        self.outside.clear(), self.console.clear(), self.broken.clear()
+        w, h = size
+        if self.page.viewport_size != {"width": w, "height": h}:
+            self.page.set_viewport_size({"width": w, "height": h})
+        self.page.goto(url, wait_until="load", timeout=60_000)
+
+
+def _check_page(tab: _Tab, url, rep: PageReport, server, root, shot=None) -> bool:
+    """Load ``url`` at 1280 px, check it, then narrow the window to 390 px and check again.
+
+    Returns False when the page did not load (the tab is then not reused).
+    """
+    page = tab.page
     results = {}
     try:
-        page.goto(url, wait_until="load", timeout=60_000)
+        tab.load(url, VIEWPORTS["1280"])
         page.evaluate(_READY_JS)  # images loaded, MathJax done
         for label, (w, h) in VIEWPORTS.items():
             if page.viewport_size != {"width": w, "height": h}:
@@ -452,9 +477,8 @@ def _check_page(context, url, rep: PageReport, server, root, shot=None) -> None:
                 )
     except Exception as e:  # a page that does not load or times out
         rep.failures.append(f"page did not load: {e}")
-        page.close()
-        return
-    page.close()
+        return False
+    outside, console, broken = tab.outside, tab.console, tab.broken
 
     f = rep.failures
     if outside:
@@ -514,6 +538,7 @@ def _check_page(context, url, rep: PageReport, server, root, shot=None) -> None:
         )
     if res["fileAlt"]:
         rep.notes.append(f"{len(res['fileAlt'])} figure(s) whose alt text is a file name")
+    return True
 
 
 def format_report(rep: PageReport) -> str:
