@@ -392,3 +392,46 @@ def test_feedthrough_loop_equation_holds_on_every_branch(D, level, r, dropout):
         c = resp.x @ ss.C.ravel() + D * resp.u
         np.testing.assert_allclose(resp.e, r - c, atol=1e-12 * max(1.0, abs(r)))
         assert np.all(np.abs(resp.u) <= level * (1 + 1e-12))
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+@pytest.mark.parametrize("zeta", [2.0611573708244595e-78, 0.0])
+def test_nearly_undamped_saturated_servo_flow_is_finite_and_exact(zeta):
+    """Hopkins' servo with zeta -> 0, saturated at 0.5: x1' = -2 zeta x1 + 0.5, x2' = x1, a
+    (near-)nilpotent M whose balanced norm is tiny (zeta = 2e-78, the hypothesis case of
+    test_optimal that overflowed) or zero. The flow is the double integrator's polynomial to
+    rounding, at offsets up to far beyond the anchor spacing cap, with no overflow or NaN."""
+    from nlservo._lti import AffineFlow
+
+    a = 2 * zeta
+    flow = AffineFlow([[-a, 0.0], [1.0, 0.0]], [0.5, 0.0])
+    assert np.all(np.isfinite(flow._phi_H)) and np.all(np.isfinite(flow._g_H))
+    x0 = np.array([1.0, 0.3])
+    taus = np.array([0.1, 1.0, 1e3, 2.0**41, 1e15])
+    got = flow.states(x0, taus)
+    # a tau <= 1e15 times 4e-78: exp(-a tau) = 1 - a tau to rounding, and a tau is below 1e-60
+    want = np.stack([x0[0] + 0.5 * taus, x0[1] + x0[0] * taus + 0.25 * taus**2], axis=1)
+    np.testing.assert_allclose(got, want, rtol=1e-13)
+    for tau, w in zip(taus, want, strict=True):
+        y, yd = flow.output_at(x0, np.array([0.0, 1.0]), float(tau))
+        assert y == pytest.approx(w[1], rel=1e-13) and yd == pytest.approx(w[0], rel=1e-13)
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+def test_zero_flow_far_out_is_finite():
+    """x' = 1 (M = 0): x(tau) = tau exactly, also past 2^42.6 where tau^24 overflows."""
+    from nlservo._lti import AffineFlow
+
+    flow = AffineFlow([[0.0]], [1.0])
+    taus = np.array([1.0, 1e10, 1e15, 1e20])
+    np.testing.assert_allclose(flow.states(np.zeros(1), taus)[:, 0], taus, rtol=1e-15)
+    assert flow.output_at(np.zeros(1), np.ones(1), 1e15) == pytest.approx((1e15, 1.0), rel=1e-15)
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+def test_nearly_undamped_saturated_servo_simulates_exactly():
+    """simulate on 1/(s(s + 4e-78)) with a saturation: the double integrator's closed form
+    (bang from rest with u = 0.5 until e = 0.5: t = sqrt(2), e = 1 - t^2 / 4)."""
+    resp = simulate(hopkins(2.0611573708244595e-78), Saturation(0.5), r=1.0, t_end=1.0)
+    t = np.linspace(0.0, 1.0, 11)
+    np.testing.assert_allclose(resp.e_at(t), 1.0 - 0.25 * t**2, rtol=0, atol=1e-15)

@@ -180,6 +180,7 @@ class AffineFlow:
     """
 
     _TERMS = 24
+    _H_MAX = 2.0**40  # largest anchor spacing: delta^_TERMS stays finite (2^960) for delta < H
     # Anchors stored per start state at most; beyond, an anchor is reached by binary powers
     # of the one-step transition (log2(k) products), so work and memory stay bounded.
     _MAX_ANCHORS = 64
@@ -213,7 +214,14 @@ class AffineFlow:
                 self._scale = sc
                 M, b, norm = Mb, b / sc, norm_b
         self._Mi, self._bi = M, b  # the matrices the series is built on
-        self.H = 1.0 / norm if norm > 0 else math.inf
+        # The anchor spacing: ||M|| H <= 1 bounds the series' terms by H / j!. A (near-)
+        # nilpotent M (Hopkins' servo with zeta -> 0, saturated: balancing shrinks its norm
+        # without bound) or M = 0 would make H huge or infinite, and the powers delta^j of the
+        # series overflow (delta^24 past 1.8e308 for delta > 2^42.6): the one-step transition
+        # and any state that far out read inf * 0 = NaN, though every term delta^j M^(j-1) / j!
+        # is finite. A shorter spacing keeps ||M|| H <= 1, so the cap H <= _H_MAX (H^24 <=
+        # 2^960) costs no accuracy, and it changes no flow with ||M|| >= 2^-40.
+        self.H = min(1.0 / norm, self._H_MAX) if norm > 0 else self._H_MAX
         K = self._TERMS
         powers = np.empty((K, n, n))
         powers[0] = np.eye(n)
@@ -225,17 +233,16 @@ class AffineFlow:
         self._anchor_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self._window_cache: dict[bytes, object] = {}
         self._output_cache: dict[tuple[bytes, bytes, int], tuple] = {}
-        if math.isfinite(self.H):
-            c = self.H ** np.arange(1, K + 1) * self._inv_fact
-            # x(H) = x + sum_j c_j M^(j-1) (M x + b) = Phi_H x + g_H
-            S = np.tensordot(c, powers, axes=1)  # sum_j c_j M^(j-1)
-            self._phi_H = np.eye(n) + S @ M
-            self._g_H = S @ b
-            step = np.eye(n + 1)
-            step[:n, :n], step[:n, n] = self._phi_H, self._g_H
-            self._step_powers = [step]  # step^(2^j), grown on demand
-            self._hex_powers: list[list[np.ndarray]] = []  # step^(d 16^i), d = 1..15
-            self._far_cache: dict[tuple[bytes, int], np.ndarray] = {}
+        c = self.H ** np.arange(1, K + 1) * self._inv_fact
+        # x(H) = x + sum_j c_j M^(j-1) (M x + b) = Phi_H x + g_H
+        S = np.tensordot(c, powers, axes=1)  # sum_j c_j M^(j-1)
+        self._phi_H = np.eye(n) + S @ M
+        self._g_H = S @ b
+        step = np.eye(n + 1)
+        step[:n, :n], step[:n, n] = self._phi_H, self._g_H
+        self._step_powers = [step]  # step^(2^j), grown on demand
+        self._hex_powers: list[list[np.ndarray]] = []  # step^(d 16^i), d = 1..15
+        self._far_cache: dict[tuple[bytes, int], np.ndarray] = {}
 
     def transition(self, tau: np.ndarray) -> np.ndarray:
         """Batched augmented exponentials, shape (len(tau), n+1, n+1)."""
@@ -320,10 +327,7 @@ class AffineFlow:
         return self._states(x0, tau)
 
     def _states(self, x0: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        if math.isfinite(self.H):
-            k = np.floor(tau / self.H).astype(np.int64)
-        else:
-            k = np.zeros(tau.size, dtype=np.int64)
+        k = np.floor(tau / self.H).astype(np.int64)
         kmax = int(k.max()) if tau.size else 0
         if kmax > self._MAX_ANCHORS:
             if k.size == 1:
@@ -335,7 +339,7 @@ class AffineFlow:
             delta = tau - ku[inv] * self.H
         else:
             xs, f = self._anchors(x0, kmax)
-            delta = tau - k * (self.H if math.isfinite(self.H) else 0.0)
+            delta = tau - k * self.H
         n, K = self.n, self._TERMS
         # x(kH + delta) = x_k + S(delta) f_k with S(delta) = sum_j delta^j M^(j-1) / j!
         if tau.size == 1:  # the root finder's case: no batching overhead
@@ -360,11 +364,7 @@ class AffineFlow:
         ``log2(tau ||M||)`` matrix products. Accurate to about ``cond(V) * eps`` relative,
         enough to bracket a crossing; the crossing itself is refined on :meth:`output_at`."""
         tau = np.atleast_1d(np.asarray(tau, dtype=float))
-        if (
-            not math.isfinite(self.H)
-            or tau.size == 0
-            or float(np.max(tau)) <= self._MAX_ANCHORS * self.H
-        ):
+        if tau.size == 0 or float(np.max(tau)) <= self._MAX_ANCHORS * self.H:
             return self._window_states(x0, tau)
         modal = self._modal()
         if modal is None:
@@ -482,7 +482,7 @@ class AffineFlow:
             raise ValueError("tau must be >= 0")
         if self._scale is not None:
             x0, c = np.asarray(x0, dtype=float) / self._scale, np.asarray(c) * self._scale
-        k = int(math.floor(tau / self.H)) if math.isfinite(self.H) else 0
+        k = int(math.floor(tau / self.H))
         key = (x0.tobytes(), c.tobytes(), k)
         coef = self._output_cache.get(key)
         if coef is None:
@@ -501,7 +501,7 @@ class AffineFlow:
                 self._output_cache.clear()
             self._output_cache[key] = coef
         y0, q, dq = coef
-        d = tau - k * self.H if math.isfinite(self.H) else tau
+        d = tau - k * self.H
         y = 0.0
         for qj in reversed(q):
             y = y * d + qj
