@@ -292,3 +292,42 @@ def test_a_peak_on_the_band_edge_stays_within(e0):
     # a real excursion past the band still counts: a band just below the peak
     m2 = resp.metrics(0.05 - 1e-9)
     assert m2.settling_time > m2.peak_time
+
+
+def test_windowed_extrema_read_only_their_segments_and_match_the_full_build():
+    """Turning points in a window (what detect_oscillation asks for) build only the segments
+    that can hold them, and are those of the whole response filtered to the window, to the
+    bit; an independent check: e' vanishes there (third order: the Taylor flow's search)."""
+    plant = control.tf([1], [1, 3, 3, 1])
+    resp = simulate(plant, Relay(1.0, hysteresis=0.2), r=0.0, t_end=60.0, x0=[0.0, 0.0, 0.5])
+    assert len(resp.segments) > 20
+    t0, t1 = resp.events[-5].time, resp.events[-2].time
+    got = resp.extrema(after=t0, before=t1)
+    built = [k for k, rows in enumerate(resp._pieces()._rows) if rows is not None]
+    assert len(built) <= 6, built  # the window's segments and a neighbour on each side
+    full = simulate(plant, Relay(1.0, hysteresis=0.2), r=0.0, t_end=60.0, x0=[0.0, 0.0, 0.5])
+    every = full.extrema(after=0.0)
+    np.testing.assert_array_equal(got, every[(every > t0) & (every <= t1)])
+    assert got.size >= 3
+    assert np.all(np.abs(resp.edot_at(got)) < 1e-12)
+    osc_lazy = resp.oscillation()
+    osc_full = full.oscillation()
+    assert osc_lazy.amplitude == osc_full.amplitude and osc_lazy.period == osc_full.period
+
+
+def test_output_fn_and_state_are_output_at_and_states_to_the_bit():
+    """The per-segment fast paths (a closure over x0 and c; a one-offset state) against the
+    general ones, on a balanced stiff flow and a plain one, near and far anchors."""
+    rng = np.random.default_rng(7)
+    stiff = np.diag(-np.logspace(0, 4, 4)) + np.diag(np.ones(3), 1)
+    plain = np.array([[0.0, 1.0], [-1.0, -0.4]])
+    for M in (stiff, plain):
+        n = M.shape[0]
+        flow = AffineFlow(M, np.ones(n))
+        x0, c = rng.standard_normal(n), rng.standard_normal(n)
+        at = flow.output_fn(x0, c)
+        for tau in (0.0, 0.3 * flow.H, 5.5 * flow.H, 63.9 * flow.H, 200.0 * flow.H, 3.7):
+            assert at(tau) == flow.output_at(x0, c, tau)
+            np.testing.assert_array_equal(flow.state(x0, tau), flow.states(x0, [tau])[0])
+    with pytest.raises(ValueError, match="tau must be >= 0"):
+        flow.state(x0, -1.0)

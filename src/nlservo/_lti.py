@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import control
@@ -48,6 +49,18 @@ def expm_batch(X: np.ndarray) -> np.ndarray:
     for _ in range(s):
         E = E @ E
     return E
+
+
+def _horner(coef: tuple, d: float) -> tuple[float, float]:
+    """``(y0 + sum_j q_j d^j, sum_j j q_j d^(j-1))`` from ``coef = (y0, q, dq)``, Horner's rule."""
+    y0, q, dq = coef
+    y = 0.0
+    for qj in reversed(q):
+        y = y * d + qj
+    yd = 0.0
+    for dj in reversed(dq):
+        yd = yd * d + dj
+    return y0 + y * d, yd
 
 
 @dataclass(frozen=True)
@@ -471,6 +484,21 @@ class AffineFlow:
         w = Vinv @ (np.asarray(x0, dtype=float) - x_eq)
         return float(c @ x_eq), (np.asarray(c) @ V) * w
 
+    def _output_coef(self, x0: np.ndarray, c: np.ndarray, k: int) -> tuple:
+        """``(c x_k, q, dq)``: the series of ``c @ x(k H + d)`` about anchor ``k`` (in the
+        coordinates the series is built in), ``q_j = c M^(j-1) f_k / j!`` and ``j q_j``."""
+        x0c = np.ascontiguousarray(x0, dtype=float)
+        if k > self._MAX_ANCHORS:
+            xs, f = self._far_anchors(x0c, np.array([k], dtype=np.int64))
+            xk, fk = xs[0], f[0]
+        else:
+            xs, f = self._anchors(x0c, k)
+            xk, fk = xs[k], f[k]
+        n, K = self.n, self._TERMS
+        # q_j = c M^(j-1) f_k / j!, j = 1..K
+        q = (self._scaled_powers.reshape(K, n, n) @ fk) @ c
+        return float(xk @ c), q.tolist(), (q * np.arange(1, K + 1)).tolist()
+
     def output_at(self, x0: np.ndarray, c: np.ndarray, tau: float) -> tuple[float, float]:
         """``(c @ x(tau), c @ x'(tau))`` for one offset, as Python floats.
 
@@ -486,33 +514,73 @@ class AffineFlow:
         key = (x0.tobytes(), c.tobytes(), k)
         coef = self._output_cache.get(key)
         if coef is None:
-            x0c = np.ascontiguousarray(x0, dtype=float)
-            if k > self._MAX_ANCHORS:
-                xs, f = self._far_anchors(x0c, np.array([k], dtype=np.int64))
-                xk, fk = xs[0], f[0]
-            else:
-                xs, f = self._anchors(x0c, k)
-                xk, fk = xs[k], f[k]
-            n, K = self.n, self._TERMS
-            # q_j = c M^(j-1) f_k / j!, j = 1..K
-            q = (self._scaled_powers.reshape(K, n, n) @ fk) @ c
-            coef = (float(xk @ c), q.tolist(), (q * np.arange(1, K + 1)).tolist())
+            coef = self._output_coef(x0, c, k)
             if len(self._output_cache) > 4096:
                 self._output_cache.clear()
             self._output_cache[key] = coef
-        y0, q, dq = coef
-        d = tau - k * self.H
-        y = 0.0
-        for qj in reversed(q):
-            y = y * d + qj
-        yd = 0.0
-        for dj in reversed(dq):
-            yd = yd * d + dj
-        return y0 + y * d, yd
+        return _horner(coef, tau - k * self.H)
+
+    def output_fn(self, x0: np.ndarray, c: np.ndarray) -> Callable[[float], tuple[float, float]]:
+        """:meth:`output_at` for fixed ``x0`` and ``c``, as a function of ``tau`` alone.
+
+        The same series and the same arithmetic, so the same values to the last bit, with the
+        anchors' coefficients kept by the function itself: a root finder calls it many times
+        on one segment, and each call skips building the shared cache's key from the arrays.
+
+        Examples
+        --------
+        >>> flow = AffineFlow([[0.0, 1.0], [0.0, 0.0]], [0.0, 1.0])
+        >>> at = flow.output_fn(np.zeros(2), np.array([1.0, 0.0]))
+        >>> at(2.0) == flow.output_at(np.zeros(2), np.array([1.0, 0.0]), 2.0)
+        True
+        """
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        c = np.asarray(c)
+        if self._scale is not None:
+            x0, c = x0 / self._scale, c * self._scale
+        H, coefs = self.H, {}
+
+        def at(tau: float) -> tuple[float, float]:
+            tau = float(tau)
+            if tau < 0:
+                raise ValueError("tau must be >= 0")
+            k = int(math.floor(tau / H))
+            coef = coefs.get(k)
+            if coef is None:
+                coef = coefs[k] = self._output_coef(x0, c, k)
+            return _horner(coef, tau - k * H)
+
+        return at
 
     def state(self, x0: np.ndarray, tau: float) -> np.ndarray:
-        """State at one offset ``tau``."""
-        return self.states(x0, np.array([tau]))[0]
+        """State at one offset ``tau``.
+
+        :meth:`states` for one offset, by the same arithmetic (so the same bits) without
+        the batching: the anchor, the offset ``d`` from it and one vector of powers of ``d``.
+        """
+        if np.ndim(tau) != 0:
+            return self.states(x0, np.array([tau]))[0]
+        tau = float(tau)
+        q = tau / self.H
+        if not 0.0 <= q < 2.0**62:  # negative, NaN, or beyond an int64 anchor index
+            return self.states(x0, np.array([tau]))[0]
+        x0 = np.ascontiguousarray(x0, dtype=float)
+        if self._scale is not None:
+            return self._state1(x0 / self._scale, tau, math.floor(q)) * self._scale
+        return self._state1(x0, tau, math.floor(q))
+
+    def _state1(self, x0: np.ndarray, tau: float, k: int) -> np.ndarray:
+        """The size-one case of :meth:`_states`: anchor ``k = floor(tau / H)``."""
+        if k > self._MAX_ANCHORS:
+            xs, f = self._far_anchors(x0, np.array([k], dtype=np.int64))
+            xk, fk = xs[0], f[0]
+        else:
+            xs, f = self._anchors(x0, k)
+            xk, fk = xs[k], f[k]
+        delta = tau - k * self.H
+        n = self.n
+        S1 = (np.cumprod(np.full(self._TERMS, delta)) @ self._scaled_powers).reshape(n, n)
+        return xk + S1 @ fk
 
     def derivative(self, x: np.ndarray) -> np.ndarray:
         """``M x + b`` for one state or a stack of states (last axis = state)."""

@@ -57,25 +57,38 @@ class SegmentForm:
 
 
 class TaylorForm(SegmentForm):
-    """The engine's Taylor flow (any order), with turning points found by the caller."""
+    """The engine's Taylor flow (any order), with turning points found by the caller.
+
+    ``turning=None`` leaves them unknown (the values are still available): asking for them
+    then is an error, not an empty list.
+    """
 
     def __init__(
-        self, flow, e_b: float, c: np.ndarray, x0: np.ndarray, span: float, turning: Sequence[float]
+        self,
+        flow,
+        e_b: float,
+        c: np.ndarray,
+        x0: np.ndarray,
+        span: float,
+        turning: Sequence[float] | None,
     ) -> None:
         self.flow, self.e_b, self.c, self.x0, self.span = flow, float(e_b), c, x0, float(span)
-        self._turning = [float(t) for t in turning]
+        self._turning = None if turning is None else [float(t) for t in turning]
+        self._output = flow.output_fn(x0, c)
 
     def e(self, tau: float) -> float:
-        return self.e_b - self.flow.output_at(self.x0, self.c, tau)[0]
+        return self.e_b - self._output(tau)[0]
 
     def e_rate(self, tau: float) -> tuple[float, float]:
-        y, yd = self.flow.output_at(self.x0, self.c, tau)
+        y, yd = self._output(tau)
         return self.e_b - y, -yd
 
     def rate_accel(self, tau: float) -> tuple[float, float]:  # pragma: no cover - unused
         raise NotImplementedError
 
     def turning_points(self) -> list[float]:
+        if self._turning is None:
+            raise RuntimeError("the turning points of this TaylorForm were not given")
         return list(self._turning)
 
 

@@ -18,7 +18,7 @@ accumulation of switchings is detected and reported by :class:`ChatteringError`.
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -210,7 +210,12 @@ def _first_crossing(
     ``s(0)`` is on the threshold.
     """
 
+    one = getattr(g, "one", None)  # g at one offset, without the batch (the same values)
+
     def at(tau: float, first: int) -> tuple[float, float]:
+        if one is not None:
+            v = one(tau)
+            return float(v[first]), float(v[first + 1])
         v = g(np.array([tau]))
         return float(v[first][0]), float(v[first + 1][0])
 
@@ -471,40 +476,82 @@ class _Pieces:
     Each segment's error in closed form (:mod:`nlservo._segment_form`); between consecutive
     cuts ``e`` is monotone, so a level is crossed on a piece exactly when the piece's end
     values straddle it, and the crossing is refined inside that piece alone.
+
+    Built segment by segment on first use: a question about a time window (the turning points
+    of the last period, for :func:`nlservo.detect_oscillation`) reads only the segments in it.
+    Each segment's form and pieces depend on that segment alone, so they are the same however
+    many of the others have been built.
     """
 
     def __init__(self, resp: Response) -> None:
-        loop = resp._loop
+        self._resp = resp
         self.starts = [seg.t0 for seg in resp.segments]
-        self.forms: list[SegmentForm] = []
-        self.edot0: list[float] = []  # e' at each segment's start (after its switching)
-        self.turns: list[float] = []  # turning points of e, absolute times
-        # the pieces: segment index, offsets [a, b], e at both ends, first of its segment
-        self.rows: list[tuple[int, float, float, float, float, bool]] = []
-        for k, seg in enumerate(resp.segments):
+        n = len(resp.segments)
+        self._forms: list[SegmentForm | None] = [None] * n
+        self._edot0: list[float | None] = [None] * n  # e' at each segment's start
+        # per segment: its pieces (offsets [a, b], e at both ends, first of its segment) and
+        # its turning points of e (absolute times)
+        self._rows: list[list[tuple[float, float, float, float, bool]] | None] = [None] * n
+        self._turns: list[list[float] | None] = [None] * n
+
+    def form(self, k: int) -> SegmentForm:
+        """The closed form of segment ``k`` (or its Taylor flow, turning points on demand)."""
+        form = self._forms[k]
+        if form is None:
+            resp = self._resp
+            seg = resp.segments[k]
             span = seg.t1 - seg.t0
-            e_b, c = loop.output(seg.branch)
+            e_b, c = resp._loop.output(seg.branch)
             form = closed_form(seg.flow, e_b, c, seg.x0, span) if span > 0 else None
             if form is None:  # not second order, or no well-conditioned closed form
-                turning: list[float] = []
-                if span > 0:
-                    hits = [
-                        t - seg.t0
-                        for d in (1, -1)
-                        for t in resp._segment_crossings(seg, 0.0, d, rate=True)
-                    ]
-                    turning = [t for t in merge_times(hits).tolist() if 0.0 < t < span]
-                form = TaylorForm(seg.flow, e_b, c, seg.x0, max(span, 0.0), turning)
-            self.forms.append(form)
-            e_a, ed_a = form.e_rate(0.0)
-            self.edot0.append(ed_a)
-            if span <= 0:
-                continue
-            cuts = [0.0, *form.turning_points(), span]
-            values = [e_a] + [form.e(tau) for tau in cuts[1:]]
-            for i in range(len(cuts) - 1):
-                self.rows.append((k, cuts[i], cuts[i + 1], values[i], values[i + 1], i == 0))
-            self.turns.extend(seg.t0 + tau for tau in cuts[1:-1])
+                # its turning points are searched for by _cut, when asked for
+                form = TaylorForm(seg.flow, e_b, c, seg.x0, max(span, 0.0), None)
+            self._forms[k] = form
+        return form
+
+    def edot0(self, k: int) -> float:
+        """``e'`` at the start of segment ``k`` (after the switching that began it)."""
+        v = self._edot0[k]
+        if v is None:
+            v = self._edot0[k] = self.form(k).e_rate(0.0)[1]
+        return v
+
+    def _cut(self, k: int) -> None:
+        """The monotone pieces and turning points of segment ``k``."""
+        if self._rows[k] is not None:
+            return
+        resp = self._resp
+        seg = resp.segments[k]
+        span = seg.t1 - seg.t0
+        form = self.form(k)
+        if span <= 0:
+            self._rows[k], self._turns[k] = [], []
+            return
+        if isinstance(form, TaylorForm):
+            hits = [
+                t - seg.t0 for d in (1, -1) for t in resp._segment_crossings(seg, 0.0, d, rate=True)
+            ]
+            turning = [t for t in merge_times(hits).tolist() if 0.0 < t < span]
+            form = self._forms[k] = TaylorForm(form.flow, form.e_b, form.c, form.x0, span, turning)
+        e_a = form.e_rate(0.0)[0]
+        cuts = [0.0, *form.turning_points(), span]
+        values = [e_a] + [form.e(tau) for tau in cuts[1:]]
+        self._rows[k] = [
+            (cuts[i], cuts[i + 1], values[i], values[i + 1], i == 0) for i in range(len(cuts) - 1)
+        ]
+        self._turns[k] = [seg.t0 + tau for tau in cuts[1:-1]]
+
+    def turns(self, after: float, before: float) -> list[float]:
+        """The turning points of ``e`` of every segment that can hold one in ``(after, before]``
+        (a superset: the caller filters by time)."""
+        margin = 1e-9 * max(1.0, abs(after))
+        k_lo = max(bisect_left(self.starts, after - margin) - 1, 0)
+        k_hi = self.segment(before)
+        out: list[float] = []
+        for k in range(k_lo, k_hi + 1):
+            self._cut(k)
+            out.extend(self._turns[k])  # type: ignore[arg-type]
+        return out
 
     def segment(self, t: float) -> int:
         """Index of the segment that holds ``t`` (the later one at a switching instant)."""
@@ -513,26 +560,29 @@ class _Pieces:
     def crossings(self, resp: Response, level: float, d: int) -> list[float]:
         """Times where ``d (e - level)`` goes from negative to non-negative."""
         out: list[float] = []
-        for k, a, b, e_a, e_b, first in self.rows:
-            s_a, s_b = d * (e_a - level), d * (e_b - level)
-            if first and abs(s_a) <= 1e-12 * max(1.0, abs(s_a), abs(s_b)):
-                # Starting on the level (a crossing exactly at the switching that began the
-                # segment): it counts if e moves through the level there; else the start is
-                # the non-negative side. Duplicates from the previous segment are merged.
-                sd = d * self.edot0[k]
-                if sd > 1e-12 * max(1.0, abs(sd)):
-                    out.append(resp.segments[k].t0)
-                continue
-            if not (s_a < 0.0 <= s_b):
-                continue
-            form = self.forms[k]
+        for k in range(len(self.starts)):
+            self._cut(k)
+            for a, b, e_a, e_b, first in self._rows[k]:  # type: ignore[union-attr]
+                s_a, s_b = d * (e_a - level), d * (e_b - level)
+                if first and abs(s_a) <= 1e-12 * max(1.0, abs(s_a), abs(s_b)):
+                    # Starting on the level (a crossing exactly at the switching that began
+                    # the segment): it counts if e moves through the level there; else the
+                    # start is the non-negative side. Duplicates from the previous segment
+                    # are merged.
+                    sd = d * self.edot0(k)
+                    if sd > 1e-12 * max(1.0, abs(sd)):
+                        out.append(resp.segments[k].t0)
+                    continue
+                if not (s_a < 0.0 <= s_b):
+                    continue
+                form = self.form(k)
 
-            def s(tau: float, _f=form, _d=float(d)) -> tuple[float, float]:
-                e, ed = _f.e_rate(tau)
-                return _d * (e - level), _d * ed
+                def s(tau: float, _f=form, _d=float(d)) -> tuple[float, float]:
+                    e, ed = _f.e_rate(tau)
+                    return _d * (e - level), _d * ed
 
-            guess = a + (b - a) * (-s_a / (s_b - s_a))  # regula falsi on the monotone piece
-            out.append(resp.segments[k].t0 + first_nonnegative(s, a, b, guess))
+                guess = a + (b - a) * (-s_a / (s_b - s_a))  # regula falsi on the monotone piece
+                out.append(resp.segments[k].t0 + first_nonnegative(s, a, b, guess))
         return out
 
 
@@ -600,9 +650,17 @@ class Response(ResponseBase):
         e = np.empty(t.size)
         edot = np.empty(t.size)
         u = np.empty(t.size)
-        for k in np.unique(idx):
+        if t.ndim == 1 and np.all(idx[1:] >= idx[:-1]):
+            # a sorted grid (the default one, or any non-decreasing t): each segment's points
+            # are one run, taken as a slice instead of a mask over the whole grid
+            ks, lo = np.unique(idx, return_index=True)
+            bounds = [*lo.tolist(), t.size]
+            runs = zip(ks.tolist(), bounds[:-1], bounds[1:], strict=True)
+            sels: Iterable = ((k, slice(a, b)) for k, a, b in runs)
+        else:
+            sels = ((k, idx == k) for k in np.unique(idx))
+        for k, sel in sels:
             seg = self.segments[k]
-            sel = idx == k
             xs = seg.states(t[sel])
             x[sel] = xs
             e[sel] = self._loop.e(xs, seg.branch)
@@ -624,7 +682,7 @@ class Response(ResponseBase):
             raise ValueError(f"t must lie in [0, t_end] = [0, {self.t_end}]")
         pieces = self._pieces()
         k = pieces.segment(t)
-        return pieces.forms[k].e_rate(t - self.segments[k].t0)
+        return pieces.form(k).e_rate(t - self.segments[k].t0)
 
     def x_at(self, t: float | np.ndarray) -> np.ndarray:
         """Plant state at time(s) ``t`` (exact)."""
@@ -681,7 +739,7 @@ class Response(ResponseBase):
         pieces = self._pieces()
         out: list[float] = []
         if level == 0.0:
-            out.extend(pieces.turns)
+            out.extend(pieces.turns(after, before))
         else:
             for d in (1, -1):
                 for seg in self.segments:
@@ -689,8 +747,10 @@ class Response(ResponseBase):
                         continue
                     out.extend(self._segment_crossings(seg, level, d, rate=True))
         for ev in self.events:
+            if not after < ev.time <= before:
+                continue
             left = ev.edot - level
-            right = pieces.edot0[pieces.segment(ev.time)] - level
+            right = pieces.edot0(pieces.segment(ev.time)) - level
             if left * right < 0:
                 out.append(ev.time)
         return merge_times(t for t in out if after < t <= before)
@@ -706,18 +766,26 @@ class Response(ResponseBase):
         tau0, restart = 0.0, False
         e0, C = self._loop.output(seg.branch)
         M = seg.flow.M
+        output = seg.flow.output_fn(seg.x0, C)
         while tau0 <= span:
 
-            def g(tau, _tau0=tau0):
-                xs = seg.flow.states(seg.x0, _tau0 + tau)
+            def from_states(xs):
                 xd = seg.flow.derivative(xs)
                 e1, e2 = -(xd @ C), -(xd @ M.T @ C)
                 if rate:
                     return d * (e1 - level), d * e2, d * -(xd @ M.T @ M.T @ C)
                 return d * (self._loop.e(xs, seg.branch) - level), d * e1, d * e2
 
+            def g(tau, _tau0=tau0, _f=from_states):
+                return _f(seg.flow.states(seg.x0, _tau0 + tau))
+
+            def g_one(tau, _tau0=tau0, _f=from_states):  # g(array([tau])), element 0
+                return tuple(v[0] for v in _f(seg.flow.state(seg.x0, _tau0 + tau)[None, :]))
+
+            g.one = g_one  # type: ignore[attr-defined]
+
             def g1(tau, _tau0=tau0):
-                y, yd = seg.flow.output_at(seg.x0, C, _tau0 + tau)
+                y, yd = output(_tau0 + tau)
                 return d * (e0 - y - level), -d * yd
 
             # At the segment start a crossing may sit exactly on the switching instant that
@@ -813,11 +881,30 @@ def _error_evaluator(loop: _Loop, flow: AffineFlow, branch: str, x0: np.ndarray)
             last[0], last[1] = key, (e0 - xs @ c, -(xd @ c), -(xd @ cm))
         return last[1]
 
+    near = flow._MAX_ANCHORS * flow.H  # where search_states uses the series
+
+    def one(tau: float):
+        """``evaluate(array([tau]))`` element 0, by the same arithmetic. It forgets the last
+        batch as that call did: the next batch is evaluated afresh, through the same path of
+        :meth:`AffineFlow.search_states` (and its window table) as before."""
+        last[0] = None
+        if tau == 0.0:
+            xs = x0[None, :].copy()
+        elif tau <= near:
+            xs = flow.state(x0, tau)[None, :]
+        else:
+            xs = flow.search_states(x0, np.array([tau]))
+        xd = flow.derivative(xs)
+        return (e0 - xs @ c)[0], -(xd @ c)[0], -(xd @ cm)[0]
+
+    output = flow.output_fn(x0, c)
+
     def scalar(tau: float) -> tuple[float, float]:
-        y, yd = flow.output_at(x0, c, tau)
+        y, yd = output(tau)
         return e0 - y, -yd
 
     evaluate.scalar = scalar  # type: ignore[attr-defined]
+    evaluate.one = one  # type: ignore[attr-defined]
     return evaluate
 
 
@@ -838,11 +925,20 @@ def _rate_evaluator(loop: _Loop, flow: AffineFlow, branch: str, x0: np.ndarray):
         xd = flow.derivative(xs)
         return -(xd @ c), -(xd @ cm), -(xd @ cmm)
 
+    def one(tau: float):
+        """``evaluate(array([tau]))`` element 0, by the same arithmetic."""
+        xs = x0[None, :].copy() if tau == 0.0 else flow.state(x0, tau)[None, :]
+        xd = flow.derivative(xs)
+        return -(xd @ c)[0], -(xd @ cm)[0], -(xd @ cmm)[0]
+
+    output = flow.output_fn(x0, cm)
+
     def scalar(tau: float) -> tuple[float, float]:
-        y, yd = flow.output_at(x0, cm, tau)  # de/dt = -(c M x + c b), d2e/dt2 = -c M dx/dt
+        y, yd = output(tau)  # de/dt = -(c M x + c b), d2e/dt2 = -c M dx/dt
         return -y - cb, -yd
 
     evaluate.scalar = scalar  # type: ignore[attr-defined]
+    evaluate.one = one  # type: ignore[attr-defined]
     return evaluate
 
 
@@ -1098,6 +1194,12 @@ def simulate(
                 def g(tau, _d=float(tr.direction), _thr=tr.threshold, _ev=ev):
                     e, ed, edd = _ev(tau)
                     return _d * (e - _thr), _d * ed, _d * edd
+
+                def g_one(tau, _d=float(tr.direction), _thr=tr.threshold, _ev=ev.one):
+                    e, ed, edd = _ev(tau)
+                    return _d * (e - _thr), _d * ed, _d * edd
+
+                g.one = g_one  # type: ignore[attr-defined]
 
                 def g1(tau, _d=float(tr.direction), _thr=tr.threshold, _ev=ev1):
                     e, ed = _ev(tau)
