@@ -60,7 +60,10 @@ def test_relay_around_a_pade_delay_matches_solve_ivp():
             return tr.direction * (-C @ x - tr.threshold)
 
         event.terminal, event.direction = True, 1
-        sol = solve_ivp(lambda t, x, u=u: A @ x + B * u, (t0, 50.0), x, method="Radau",
+        # The loop is not stiff (its poles lie within 40 rad/s; only the realisation is badly
+        # scaled): an explicit eighth-order method is the reference, at the same tolerances
+        # (Radau took 12,400 steps and 4 s for the six intervals, DOP853 takes 500).
+        sol = solve_ivp(lambda t, x, u=u: A @ x + B * u, (t0, 50.0), x, method="DOP853",
                         events=event, rtol=1e-11, atol=1e-13)  # fmt: skip
         t0, x, branch = float(sol.t_events[0][0]), sol.y_events[0][0], tr.target
         assert ev.time == pytest.approx(t0, abs=1e-6)
