@@ -10,6 +10,12 @@ solver's own steps. Accuracy is measured against the same alternative at rtol 1e
 
 Part 2, the simulation alone: the same responses (t_end 10) and one relay limit cycle (Ito
 3.3's on-off with hysteresis around K(1 - sT)/(1 + sT)^2), the error on a 1001-point grid.
+
+Part 3, a steady oscillation: an on-off relay with hysteresis around 1/(s + 1)^3 (third order:
+no closed form, the Taylor flow's turning-point search), simulated for 60 s and its cycle read
+by ``oscillation()`` (period and peak |e|); the alternative reads the period from solve_ivp's
+last two equal switchings and the peak from the turning points on its dense output (Brent's
+method on de/dt, bracketed by its steps) within that period.
 """
 
 from __future__ import annotations
@@ -238,10 +244,49 @@ def simulation_only() -> dict[str, float]:
     return {"simulation alone x(ivp-10)": b / a, "x(ivp-13)": c / a}
 
 
+def _ivp_oscillation(plant, el, x0, t_end, rtol, atol):
+    """Period and peak |e| of the last cycle from solve_ivp with switching events."""
+    ivp = simulate_ivp(plant, el, r=0.0, t_end=t_end, x0=x0, rtol=rtol, atol=atol)
+    last = ivp.events[-1]
+    same = [ev.time for ev in ivp.events if (ev.source, ev.target) == (last.source, last.target)]
+    t0, t1 = same[-2], same[-1]
+    err = _IvpError(ivp, plant, el, 0.0)
+    err.steps = [st for st in err.steps if st[2][-1] >= t0 and st[2][0] <= t1]
+    turns = err._roots(0.0, 0, True)
+    turns = turns[(turns > t0) & (turns <= t1)]
+    peak = max(abs(err.e_at(float(t))) for t in [t0, *turns.tolist()])
+    return t1 - t0, peak
+
+
+def oscillation_only() -> dict[str, float]:
+    """Part 3: simulate and detect a steady oscillation of a third-order relay loop."""
+    plant, el, x0, t_end = control.tf([1], [1, 3, 3, 1]), Relay(1.0, 0.2), [0.0, 0.0, 0.5], 60.0
+
+    def exact():
+        osc = simulate(plant, el, r=0.0, t_end=t_end, x0=x0).oscillation()
+        return osc.period, osc.amplitude
+
+    t_ex, ex = best_of(exact)
+    t_iv, iv = best_of(lambda: _ivp_oscillation(plant, el, x0, t_end, 1e-10, 1e-12))
+    ref = _ivp_oscillation(plant, el, x0, t_end, 1e-13, 1e-15)
+    dev_ex = max(abs(a - b) for a, b in zip(ex, ref, strict=True))
+    dev_iv = max(abs(a - b) for a, b in zip(iv, ref, strict=True))
+    print(
+        f"steady oscillation (relay, hysteresis 0.2, around 1/(s+1)^3, 60 s; period "
+        f"{ex[0]:.12f}, peak |e| {ex[1]:.12f}): exact simulate + oscillation() "
+        f"{1e3 * t_ex:.1f} ms, solve_ivp rtol 1e-10 + its period and peak {1e3 * t_iv:.1f} ms "
+        f"({t_iv / t_ex:.1f}x); largest deviation from the rtol 1e-13 run: exact {dev_ex:.1e}, "
+        f"rtol 1e-10 {dev_iv:.1e}"
+    )
+    return {"oscillation x(ivp-10)": t_iv / t_ex, "oscillation dev exact": dev_ex}
+
+
 def main() -> dict[str, float]:
     out = workload()
     print()
-    return out | simulation_only()
+    out |= simulation_only()
+    print()
+    return out | oscillation_only()
 
 
 if __name__ == "__main__":
