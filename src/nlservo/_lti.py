@@ -51,18 +51,6 @@ def expm_batch(X: np.ndarray) -> np.ndarray:
     return E
 
 
-def _horner(coef: tuple, d: float) -> tuple[float, float]:
-    """``(y0 + sum_j q_j d^j, sum_j j q_j d^(j-1))`` from ``coef = (y0, q, dq)``, Horner's rule."""
-    y0, q, dq = coef
-    y = 0.0
-    for qj in reversed(q):
-        y = y * d + qj
-    yd = 0.0
-    for dj in reversed(dq):
-        yd = yd * d + dj
-    return y0 + y * d, yd
-
-
 @dataclass(frozen=True)
 class StateSpaceData:
     """Real SISO continuous-time state-space matrices ``x' = A x + B u, y = C x + D u``."""
@@ -592,3 +580,15 @@ class AffineFlow:
             return -np.linalg.solve(self.M, self.b)
         except np.linalg.LinAlgError:
             return None
+
+
+def _horner(coef: tuple, d: float) -> tuple[float, float]:
+    """``(y0 + sum_j q_j d^j, sum_j j q_j d^(j-1))`` from ``coef = (y0, q, dq)``, Horner's rule."""
+    y0, q, dq = coef
+    y = 0.0
+    for qj in reversed(q):
+        y = y * d + qj
+    yd = 0.0
+    for dj in reversed(dq):
+        yd = yd * d + dj
+    return y0 + y * d, yd
