@@ -526,6 +526,90 @@ def test_random_loop_validation_and_reproducibility():
         simulate_random_loop(control.tf([1, 0, 0], [1, 2, 1]), HL)
 
 
+@pytest.mark.parametrize(
+    "inp, halving",
+    [(None, True), (None, False), (GaussianSpectrum("second_order", 1.0, 0.8), True)],
+)
+def test_random_loop_plant_sweep_equals_separate_runs(inp, halving):
+    # a sweep of plants stepped in one loop (different burn-ins, so the runs start at different
+    # steps and are reset to rest there; a third-order plant and one with another output row go
+    # to their own groups): each result is bit for bit that of a separate call
+    plants = [
+        control.tf([1], [1, 0.6, 0]),
+        control.tf([1], [1, 2.0, 0]),
+        control.tf([2], [1, 3.0, 2.0, 0]),
+        control.tf([1, 1], [1, 3.0, 0]),
+        control.tf([1], [1, 1.2, 0]),
+    ]
+    burn = [3.0, 0.0, 1.0, 2.0, 1.24]  # 1.24 / 0.02 = 62 steps: rounded to even with halving
+
+    def seeds():  # ints and a generator
+        return [5, 6, 7, np.random.default_rng(8), 9]
+
+    kw = dict(input=inp, dt=0.02, duration=8.0, n_chains=3, halving=halving)
+    els = (Relay(0.3, hysteresis=0.1), HL, SAT)  # the relay's first branch has an offset
+    sweep = simulate_random_loop(plants, els, burn_in=burn, seed=seeds(), **kw)
+    assert isinstance(sweep, list) and len(sweep) == len(plants)
+    for i, (p, b, runs) in enumerate(zip(plants, burn, sweep, strict=True)):
+        for el, run in zip(els, runs, strict=True):
+            _assert_same_run(run, simulate_random_loop(p, el, burn_in=b, seed=seeds()[i], **kw))
+    single = simulate_random_loop(plants[:2], SAT, burn_in=burn[:2], seed=seeds()[:2], **kw)
+    _assert_same_run(single[1], sweep[1][2])
+    # one seed for all plants: each run as a separate call with that seed
+    same_seed = simulate_random_loop(plants[:2], SAT, burn_in=1.0, seed=4, **kw)
+    _assert_same_run(same_seed[1], simulate_random_loop(plants[1], SAT, burn_in=1.0, seed=4, **kw))
+    with pytest.raises(ValueError, match="seed"):
+        simulate_random_loop(plants[:2], SAT, seed=[1], **kw)
+    g = np.random.default_rng(1)
+    with pytest.raises(ValueError, match="generator"):
+        simulate_random_loop(plants[:2], SAT, seed=[g, g], **kw)
+    with pytest.raises(ValueError, match="burn_in"):
+        simulate_random_loop(plants[:2], SAT, burn_in=[1.0, -1.0], **kw)
+    with pytest.raises(ValueError, match="plant"):
+        simulate_random_loop([], SAT, **kw)
+
+
+def test_random_loop_sweep_against_the_sampled_loop():
+    # independent check of a late-starting run of a sweep: with no burn-in its recorded error
+    # path is simulate_sampled_loop's (scalar stepping, matrix-vector products) on its input
+    plants = [control.tf([1], [1, 0.6, 0]), control.tf([1], [1, 2.0, 0])]
+    kw = dict(dt=0.01, duration=6.0, n_chains=2, burn_in=[2.0, 0.0], seed=[3, 4])
+    runs = simulate_random_loop(plants, HL, **kw)
+    ref = simulate_sampled_loop(plants[1], HL, runs[1].r_path, 0.01)
+    np.testing.assert_allclose(runs[1].e_path, ref.e, rtol=0, atol=1e-12)
+    assert np.max(np.abs(runs[1].e_path)) > 0.3  # the element switched
+
+
+@pytest.mark.parametrize("kind", ["first_order", "second_order"])
+def test_markov_input_blocks_equal_step_draws(kind):
+    # block() returns the values of as many next() calls, bit for bit, for any split into
+    # blocks (across the noise blocks of 512 steps), and leaves the same state and generator
+    sp = GaussianSpectrum(kind, 1.3, 0.7)
+    g_step, g_block = np.random.default_rng(11), np.random.default_rng(11)
+    by_step = _MarkovInput(sp, 0.01, 4, g_step, n_steps=1400)
+    by_block = _MarkovInput(sp, 0.01, 4, g_block, n_steps=1400)
+    a = np.array([by_step.next() for _ in range(1400)])
+    b = np.concatenate([by_block.block(n) for n in (1, 300, 511, 2, 586)])
+    assert a.view(np.int64).tolist() == b.view(np.int64).tolist()
+    assert np.array_equal(by_step.state, by_block.state)
+    assert g_step.random() == g_block.random()
+
+
+@pytest.mark.parametrize("kind", ["first_order", "second_order", "gaussian", "band_limited"])
+def test_chain_sampler_equals_sample(kind):
+    # the single-realisation sampler with work arrays: bit for bit sample(n, dt, seed=rng),
+    # call after call (the work arrays are overwritten), the generators left in step
+    sp = GaussianSpectrum(kind, 0.8, 0.6)
+    smp = sp._chain_sampler(3001, 0.01)
+    ga, gb = np.random.default_rng(2).spawn(3), np.random.default_rng(2).spawn(3)
+    for a, b in zip(ga, gb, strict=True):
+        x, y = sp.sample(3001, 0.01, seed=a), smp(b)
+        assert x.view(np.int64).tolist() == y.view(np.int64).tolist()
+        assert a.random() == b.random()
+    with pytest.raises(ValueError, match="n must"):
+        sp._chain_sampler(1, 0.01)
+
+
 # --------------------------------------------------------------------------- sampled element
 def test_sampling_correction_matches_the_sampled_element():
     """Siegmund's barrier shift predicts the held fraction of the element sampled every dt."""

@@ -206,23 +206,31 @@ def keq_monte_carlo(
     streams = rng.spawn(k)
     gains = np.array([element.branches[n].gain for n in names])
     offs = np.array([element.branches[n].offset for n in names])
+    sampler = sp._chain_sampler(n_burn + n_keep, dt)
+    lin = names.index("linear") if is_hl else -1
+    # work arrays of the kept samples, reused chain after chain (the statistics are the same
+    # numpy reductions of the same contiguous arrays as with fresh temporaries)
+    zb, tb = np.empty(n_keep), np.empty(n_keep)
     for c in range(k):
-        y = sp.sample(n_burn + n_keep, dt, seed=streams[c])
-        code, _ = _element_codes(element, y)
-        z = gains[code] * y + offs[code]
-        y, z, code = y[n_burn:], z[n_burn:], code[n_burn:]
-        m2z[c], myz[c], m2y[c] = np.mean(z * z), np.mean(y * z), np.mean(y * y)
+        y_all = sampler(streams[c])
+        code_all, _ = _element_codes(element, y_all)
+        y, code = y_all[n_burn:], code_all[n_burn:]
+        z = np.multiply(gains.take(code), y, out=zb)
+        z += offs.take(code)
+        m2z[c] = np.mean(np.multiply(z, z, out=tb))
+        myz[c] = np.mean(np.multiply(y, z, out=tb))
+        m2y[c] = np.mean(np.multiply(y, y, out=tb))
         counts[c] = np.bincount(code, minlength=len(names)) / code.size
         if is_hl:
-            a = np.abs(y)
+            a = np.abs(y, out=tb)
             inband = (a > element.dropout) & (a < element.level)
-            held = code != names.index("linear")
             band_n[c] = np.count_nonzero(inband)
-            band_h[c] = np.count_nonzero(inband & held)
+            held_in = inband & (code != lin)
+            band_h[c] = np.count_nonzero(held_in)
             if band_bins:
                 idx = np.clip(np.searchsorted(bedges, a[inband]) - 1, 0, band_bins - 1)
                 bn[c] = np.bincount(idx, minlength=band_bins)
-                bh[c] = np.bincount(idx, weights=held[inband].astype(float), minlength=band_bins)
+                bh[c] = np.bincount(idx, weights=held_in[inband], minlength=band_bins)
         if hist is not None:
             hist[c] = np.histogram(z, bins=edges)[0] / z.size
     mz, mz_se = _mean_se(m2z)

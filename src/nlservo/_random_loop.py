@@ -16,6 +16,7 @@ import numpy as np
 import scipy.integrate
 import scipy.linalg
 import scipy.optimize
+import scipy.signal
 import scipy.special
 import scipy.stats
 
@@ -262,6 +263,40 @@ class _MarkovInput:
         self.state = self.state @ self.F.T + self._noise[self._i]
         self._i += 1
         return r
+
+    def _draw_block(self) -> None:
+        b = min(self._BLOCK, self._left)
+        if b <= 0:
+            raise RuntimeError("_MarkovInput: more steps than n_steps")  # pragma: no cover
+        self._noise = self.rng.standard_normal((b, self.k, self.F.shape[0])) @ self.Lq.T
+        self._left -= b
+        self._i = 0
+
+    def block(self, b: int) -> np.ndarray:
+        """The next ``b`` values, shape ``(b, k)``: bit for bit ``b`` calls of :meth:`next`.
+
+        The first-order recursion ``s+ = s f + w`` runs over the block in one
+        :func:`scipy.signal.lfilter` call (``y = w + z``, ``z = f y``: the same two roundings
+        per step as the matrix products of :meth:`next`); the second-order one steps.
+        """
+        if self._left is None or self.F.shape[0] != 1:
+            return np.array([self.next() for _ in range(b)]).reshape(b, self.k)
+        out = np.empty((b, self.k))
+        f = float(self.F[0, 0])
+        fill = 0
+        while fill < b:
+            if self._i == self._noise.shape[0]:
+                self._draw_block()
+            take = min(b - fill, self._noise.shape[0] - self._i)
+            w = self._noise[self._i : self._i + take, :, 0]
+            s0 = self.state[:, 0]
+            y, _ = scipy.signal.lfilter([1.0], [1.0, -f], w, axis=0, zi=(s0 * f)[None, :])
+            out[fill] = s0
+            out[fill + 1 : fill + take] = y[: take - 1]
+            self.state = y[take - 1][:, None].copy()
+            self._i += take
+            fill += take
+        return out
 
 
 def _psd_sqrt(M: np.ndarray) -> np.ndarray:
@@ -531,18 +566,27 @@ def _union_tables(
     return t, table, gains, offs, first
 
 
+def _per_plant(name: str, value, n: int, multi: bool) -> list:
+    """``value`` for each of ``n`` plants: a list or tuple of ``n``, or one value for all."""
+    if multi and isinstance(value, list | tuple):
+        if len(value) != n:
+            raise ValueError(f"{name} must be one value or one per plant ({n}), got {len(value)}")
+        return list(value)
+    return [value] * n
+
+
 def simulate_random_loop(
-    plant: Plant,
+    plant: Plant | Sequence[Plant],
     element: Element | Sequence[Element],
     *,
     input: GaussianSpectrum | None = None,  # noqa: A002
     dt: float = 0.01,
     duration: float = 200.0,
-    burn_in: float = 40.0,
+    burn_in: float | Sequence[float] = 40.0,
     n_chains: int = 100,
     halving: bool = True,
-    seed: int | np.random.Generator = 0,
-) -> RandomLoopResult | tuple[RandomLoopResult, ...]:
+    seed: int | np.random.Generator | Sequence[int | np.random.Generator] = 0,
+) -> RandomLoopResult | tuple[RandomLoopResult, ...] | list:
     """Simulate the loop of Fig. 41 with a stationary Gaussian input and measure the rms error.
 
     Many independent realisations run side by side (vectorised over realisations, stepped in
@@ -554,8 +598,10 @@ def simulate_random_loop(
 
     Parameters
     ----------
-    plant : control.TransferFunction or control.StateSpace
-        Strictly proper SISO plant, e.g. ``control.tf([1], [1, 2 * zeta, 0])``.
+    plant : control.TransferFunction or control.StateSpace, or a list or tuple of them
+        Strictly proper SISO plant, e.g. ``control.tf([1], [1, 2 * zeta, 0])``. Several plants
+        (a sweep) are stepped together in one loop; each result is bit for bit the one a
+        separate call with that plant (and its ``burn_in`` and ``seed``) gives.
     element : Element or sequence of Element
         The element, or several elements to compare on the same input paths: they are stepped
         together in one loop (one input generation, one pass), and each result is bit for bit
@@ -566,18 +612,21 @@ def simulate_random_loop(
         Step (at most a tenth of the fastest time constant of plant, loop and input).
     duration : float
         Length of each realisation after the burn-in.
-    burn_in : float
+    burn_in : float, or one per plant
         Initial stretch discarded (the loop starts at rest).
     n_chains : int
         Independent realisations (>= 2).
     halving : bool
         Also run with ``2 dt`` on the same paths.
-    seed : int or numpy.random.Generator
+    seed : int or numpy.random.Generator, or one per plant
+        With several plants, one int is the seed of every plant's run (as in separate calls);
+        a generator must be given per plant (distinct generators).
 
     Returns
     -------
-    RandomLoopResult or tuple of RandomLoopResult
-        One result per element (a tuple, in order, when ``element`` is a sequence).
+    RandomLoopResult or tuple of RandomLoopResult, or a list of them
+        One result per element (a tuple, in order, when ``element`` is a sequence); with a
+        sequence of plants, a list with that for each plant.
 
     References
     ----------
@@ -596,6 +645,9 @@ def simulate_random_loop(
     >>> lin, sat = simulate_random_loop(p, [Linear(1.0), Saturation(0.5)], **kw)
     >>> lin.sigma_e == res.sigma_e and sat.sigma_e > lin.sigma_e
     True
+    >>> sweep = simulate_random_loop([p, control.tf([1], [1, 1.0, 0])], Linear(1.0), **kw)
+    >>> sweep[0].sigma_e == res.sigma_e
+    True
     """
     single = isinstance(element, Element)
     elements = (element,) if single else tuple(element) if isinstance(element, list | tuple) else ()
@@ -603,31 +655,82 @@ def simulate_random_loop(
         raise ValueError(
             f"element must be an Element or a non-empty list or tuple of Elements, got {element!r}"
         )
-    ss = as_state_space(plant)
+    multi = isinstance(plant, list | tuple)
+    plants = list(plant) if multi else [plant]
+    if not plants:
+        raise ValueError("plant must be a plant or a non-empty list or tuple of plants")
+    burn_ins = _per_plant("burn_in", burn_in, len(plants), multi)
+    seeds = _per_plant("seed", seed, len(plants), multi)
+    gens = [s for s in seeds if isinstance(s, np.random.Generator)]
+    if len({id(g) for g in gens}) < len(gens):
+        raise ValueError("seed: with several plants, give each its own generator (or int seeds)")
     sp = _check_input(input)
-    dt = _check_dt(dt, ss.A, ss.B, ss.C, sp.bandwidth)
-    if sp.kind != "first_order":
-        sp.check_step(2 * dt if halving else dt)
-    duration, burn_in = float(duration), float(burn_in)
+    duration = float(duration)
     if not math.isfinite(duration) or duration <= 0:
         raise ValueError(f"duration must be a finite number > 0, got {duration!r}")
-    if not math.isfinite(burn_in) or burn_in < 0:
-        raise ValueError(f"burn_in must be a finite number >= 0, got {burn_in!r}")
     if isinstance(n_chains, bool) or not isinstance(n_chains, int | np.integer) or n_chains < 2:
         raise ValueError(f"n_chains must be an integer >= 2, got {n_chains!r}")
-    k = int(n_chains)
-    m = len(elements)
-    rng = as_generator(seed)
-    n_burn = int(round(burn_in / dt))
-    n_keep = int(round(duration / dt))
-    if halving:  # keep both grids aligned: even counts
-        n_burn += n_burn % 2
-        n_keep += n_keep % 2
-    n_tot = n_burn + n_keep
+    runs = []
+    for p, b, s in zip(plants, burn_ins, seeds, strict=True):
+        ss = as_state_space(p)
+        dt_p = _check_dt(dt, ss.A, ss.B, ss.C, sp.bandwidth)
+        if sp.kind != "first_order":
+            sp.check_step(2 * dt_p if halving else dt_p)
+        b = float(b)
+        if not math.isfinite(b) or b < 0:
+            raise ValueError(f"burn_in must be a finite number >= 0, got {b!r}")
+        runs.append((ss, b, as_generator(s)))
+    dt = float(dt)
+    # stacked in one loop: runs whose plants have the same order and output row
+    groups: dict[tuple, list[int]] = {}
+    for i, (ss, _, _) in enumerate(runs):
+        groups.setdefault((ss.order, ss.C.tobytes()), []).append(i)
+    out: list = [None] * len(runs)
+    for idx in groups.values():
+        res = _run_loops(
+            [runs[i] for i in idx], elements, sp, dt, duration, int(n_chains), bool(halving)
+        )
+        for i, r in zip(idx, res, strict=True):
+            out[i] = r[0] if single else r
+    return out if multi else out[0]
 
-    Phi, Gam = _discretise(ss.A, ss.B, dt)
-    Phi2, Gam2 = _discretise(ss.A, ss.B, 2 * dt)
-    C = ss.C
+
+def _run_loops(
+    runs: list,
+    elements: tuple[Element, ...],
+    sp: GaussianSpectrum,
+    dt: float,
+    duration: float,
+    k: int,
+    halving: bool,
+) -> list[tuple[RandomLoopResult, ...]]:
+    """Step several runs (plants of one order and output row) together in one loop.
+
+    Run ``z`` is stepped exactly as alone: its own generator, its own step count from its own
+    start. The runs' keep phases are aligned (a run with a shorter burn-in starts later and
+    is reset to rest at its start), so every run fills its accumulators in the same blocks as
+    a run of its own; the work of each step is one set of numpy calls on arrays stacked over
+    runs, elements and realisations, with the matrix products per (run, element) slice.
+    """
+    R = len(runs)
+    m = len(elements)
+    n_keep = int(round(duration / dt))
+    n_burns = [int(round(b / dt)) for _, b, _ in runs]
+    if halving:  # keep both grids aligned: even counts
+        n_burns = [nb + nb % 2 for nb in n_burns]
+        n_keep += n_keep % 2
+    g0 = max(n_burns)  # the global step at which every run starts its keep phase
+    offs_run = [g0 - nb for nb in n_burns]  # even with halving: the coarse grids stay aligned
+    n_glob = g0 + n_keep
+    n_x = runs[0][0].order
+    C = runs[0][0].C
+    disc = [_discretise(ss.A, ss.B, dt) for ss, _, _ in runs]
+    disc2 = [_discretise(ss.A, ss.B, 2 * dt) for ss, _, _ in runs]
+    # per-run Phi.T as F-ordered slices (the layout of a single run's Phi.T), Gam by column
+    PhiT = np.stack([P for P, _ in disc])[:, None].transpose(0, 1, 3, 2)
+    PhiT2 = np.stack([P for P, _ in disc2])[:, None].transpose(0, 1, 3, 2)
+    Gam = [np.array([G[j] for _, G in disc])[:, None, None] for j in range(n_x)]
+    Gam2 = [np.array([G[j] for _, G in disc2])[:, None, None] for j in range(n_x)]
     t_thr, table, gains, offs, first = _union_tables(elements)
     names = [list(el.branches) for el in elements]
     bands = [
@@ -645,93 +748,133 @@ def simulate_random_loop(
             ]
         )
 
-    if sp.kind in ("first_order", "second_order"):
-        src = _MarkovInput(sp, dt, k, rng, n_steps=n_tot)
-        pre = None
-    else:
-        if k * n_tot > 50_000_000:
-            raise ValueError(
-                f"n_chains * samples = {k * n_tot} is too large to pre-generate a {sp.kind} "
-                "input (limit 5e7); shorten the run or use a first/second-order spectrum"
-            )
-        pre = sp.sample(n_tot, dt, n_chains=k, seed=rng)
+    sources = []
+    for (_, _, rng), nb in zip(runs, n_burns, strict=True):
+        n_tot = nb + n_keep
+        if sp.kind in ("first_order", "second_order"):
+            sources.append(_MarkovInput(sp, dt, k, rng, n_steps=n_tot))
+        else:
+            if k * n_tot > 50_000_000:
+                raise ValueError(
+                    f"n_chains * samples = {k * n_tot} is too large to pre-generate a {sp.kind} "
+                    "input (limit 5e7); shorten the run or use a first/second-order spectrum"
+                )
+            sources.append(sp.sample(n_tot, dt, n_chains=k, seed=rng))
 
     t_pos = _search_thresholds(t_thr)
     flat, ncol = table.ravel(), table.shape[1]  # the merged table, indexed state * ncol + position
-    n_x = ss.order
-    # element j's chains are x[j]: stacked on a leading axis, so every matmul is the per-element
-    # (k, n) product of a single run (bit for bit) and the elementwise steps are shared
-    x = np.zeros((m, k, ss.order))
-    x2 = np.zeros((m, k, ss.order))
-    code = code2 = None
-    fine = [_Accumulator(k, len(nm)) for nm in names]
-    coarse = [_Accumulator(k, len(nm)) for nm in names]
+    # x[z, j] holds run z's chains for element j: every matmul is, slice by slice, the (k, n)
+    # product of a single run (bit for bit) and the elementwise steps are shared
+    x = np.zeros((R, m, k, n_x))
+    x2 = np.zeros((R, m, k, n_x))
+    code = np.zeros((R, m, k), dtype=np.intp)  # a valid state until the run starts
+    code2 = np.zeros((R, m, k), dtype=np.intp)
+    starts: dict[int, list[int]] = {}
+    for z, o in enumerate(offs_run):
+        starts.setdefault(o, []).append(z)
+    fine = [[_Accumulator(k, len(nm)) for nm in names] for _ in range(R)]
+    coarse = [[_Accumulator(k, len(nm)) for nm in names] for _ in range(R)]
     block = 512
-    buf_e = np.empty((m, block, k))
-    buf_u = np.empty((m, block, k))
-    buf_c = np.empty((m, block, k), dtype=np.intp)
-    buf_r = np.empty((block, k))
-    cb_e = np.empty((m, block // 2, k))
-    cb_u = np.empty((m, block // 2, k))
-    cb_c = np.empty((m, block // 2, k), dtype=np.intp)
-    rec_e = np.empty((m, n_keep))
-    rec_r = np.empty(n_keep)
+    buf_e = np.empty((R, m, block, k))
+    buf_u = np.empty((R, m, block, k))
+    buf_c = np.empty((R, m, block, k), dtype=np.intp)
+    buf_r = np.empty((R, block, k))
+    cb_e = np.empty((R, m, block // 2, k))
+    cb_u = np.empty((R, m, block // 2, k))
+    cb_c = np.empty((R, m, block // 2, k), dtype=np.intp)
+    rec_e = np.empty((R, m, n_keep))
+    rec_r = np.empty((R, n_keep))
+    r_chunk = np.zeros((block, R, 1, k))
     bi = cj = 0
-    for step in range(n_tot):
-        r = src.next() if pre is None else pre[:, step]
-        e = r - x @ C
-        if code is None:
-            code = initial_codes(e)
-        code = flat.take(code * ncol + np.searchsorted(t_pos, e))
-        u = gains[code] * e + offs[code]
-        x = x @ Phi.T
-        for j in range(n_x):  # += u * Gam by columns: the broadcast product is slow for small n
-            x[..., j] += u * Gam[j]
-        if halving and step % 2 == 0:
-            e2 = r - x2 @ C
-            if code2 is None:
-                code2 = initial_codes(e2)
-            code2 = flat.take(code2 * ncol + np.searchsorted(t_pos, e2))
-            u2 = gains[code2] * e2 + offs[code2]
-            x2 = x2 @ Phi2.T
-            for j in range(n_x):
-                x2[..., j] += u2 * Gam2[j]
-        if step >= n_burn:
-            i = step - n_burn
-            buf_e[:, bi], buf_u[:, bi], buf_c[:, bi], buf_r[bi] = e, u, code, r
-            bi += 1
-            if halving and step % 2 == 0:
-                cb_e[:, cj], cb_u[:, cj], cb_c[:, cj] = e2, u2, code2
-                cj += 1
-            if bi == block or step == n_tot - 1:
-                rec_e[:, i + 1 - bi : i + 1], rec_r[i + 1 - bi : i + 1] = (
-                    buf_e[:, :bi, 0],
-                    buf_r[:bi, 0],
+    for g0_chunk in range(0, n_glob, block):
+        nc = min(block, n_glob - g0_chunk)
+        for z, src in enumerate(sources):  # the input of the chunk's steps, run by run
+            lo = max(g0_chunk, offs_run[z])
+            if lo >= g0_chunk + nc:
+                r_chunk[:nc, z] = 0.0
+                continue
+            r_chunk[: lo - g0_chunk, z] = 0.0
+            s0, s1 = lo - offs_run[z], g0_chunk + nc - offs_run[z]
+            vals = src.block(s1 - s0) if isinstance(src, _MarkovInput) else src[:, s0:s1].T
+            r_chunk[lo - g0_chunk : nc, z, 0] = vals
+        for gi in range(nc):
+            g = g0_chunk + gi
+            new = starts.get(g)
+            if new is not None:
+                x[new] = 0.0
+                x2[new] = 0.0
+            r = r_chunk[gi]
+            e = r - x @ C
+            if new is not None:
+                for z in new:
+                    code[z] = initial_codes(e[z])
+            code = flat.take(code * ncol + np.searchsorted(t_pos, e))
+            u = gains[code] * e + offs[code]
+            x = x @ PhiT
+            for j in range(n_x):  # += u * Gam by columns: the broadcast product is slow for small n
+                x[..., j] += u * Gam[j]
+            coarse_step = halving and g % 2 == 0
+            if coarse_step:
+                e2 = r - x2 @ C
+                if new is not None:
+                    for z in new:
+                        code2[z] = initial_codes(e2[z])
+                code2 = flat.take(code2 * ncol + np.searchsorted(t_pos, e2))
+                u2 = gains[code2] * e2 + offs[code2]
+                x2 = x2 @ PhiT2
+                for j in range(n_x):
+                    x2[..., j] += u2 * Gam2[j]
+            if g >= g0:
+                i = g - g0
+                buf_e[:, :, bi], buf_u[:, :, bi], buf_c[:, :, bi], buf_r[:, bi] = (
+                    e,
+                    u,
+                    code,
+                    r[:, 0],
                 )
-                for j in range(m):
-                    fine[j].add(
-                        buf_e[j, :bi], buf_u[j, :bi], buf_c[j, :bi] - first[j], bands[j], buf_r[:bi]
-                    )
-                    if halving and cj:
-                        coarse[j].add(cb_e[j, :cj], cb_u[j, :cj], cb_c[j, :cj] - first[j], bands[j])
-                bi = cj = 0
+                bi += 1
+                if coarse_step:
+                    cb_e[:, :, cj], cb_u[:, :, cj], cb_c[:, :, cj] = e2, u2, code2
+                    cj += 1
+                if bi == block or g == n_glob - 1:
+                    rec_e[:, :, i + 1 - bi : i + 1] = buf_e[:, :, :bi, 0]
+                    rec_r[:, i + 1 - bi : i + 1] = buf_r[:, :bi, 0]
+                    for z in range(R):
+                        for j in range(m):
+                            fine[z][j].add(
+                                buf_e[z, j, :bi],
+                                buf_u[z, j, :bi],
+                                buf_c[z, j, :bi] - first[j],
+                                bands[j],
+                                buf_r[z, :bi],
+                            )
+                            if halving and cj:
+                                coarse[z][j].add(
+                                    cb_e[z, j, :cj],
+                                    cb_u[z, j, :cj],
+                                    cb_c[z, j, :cj] - first[j],
+                                    bands[j],
+                                )
+                    bi = cj = 0
 
-    results = tuple(
-        _loop_result(
-            fine[j],
-            coarse[j] if halving else None,
-            names[j],
-            bands[j],
-            dt=dt,
-            n_keep=n_keep,
-            n_burn=n_burn,
-            input=sp,
-            e_path=rec_e[j],
-            r_path=rec_r.copy(),
+    return [
+        tuple(
+            _loop_result(
+                fine[z][j],
+                coarse[z][j] if halving else None,
+                names[j],
+                bands[j],
+                dt=dt,
+                n_keep=n_keep,
+                n_burn=n_burns[z],
+                input=sp,
+                e_path=rec_e[z, j].copy(),
+                r_path=rec_r[z].copy(),
+            )
+            for j in range(m)
         )
-        for j in range(m)
-    )
-    return results[0] if single else results
+        for z in range(R)
+    ]
 
 
 def _loop_result(

@@ -192,6 +192,16 @@ class GaussianSpectrum:
             x = self._sample_fft(n, dt, k, rng)
         return x[0] if n_chains is None else x
 
+    def _chain_sampler(self, n: int, dt: float) -> _ChainSampler:
+        """A sampler of single realisations with its work arrays allocated once.
+
+        ``s = sp._chain_sampler(n, dt); s(rng)`` returns bit for bit
+        ``sp.sample(n, dt, seed=rng)`` (the same generator calls in the same order); the result
+        is a work array, overwritten by the next call.
+        """
+        n = _count("n", n, minimum=2)
+        return _ChainSampler(self, n, self.check_step(dt))
+
     def _sample_ar1(self, n: int, dt: float, k: int, rng: np.random.Generator) -> np.ndarray:
         a = math.exp(-self.bandwidth * dt)
         w = rng.standard_normal((k, n))
@@ -222,6 +232,45 @@ class GaussianSpectrum:
             out[row : row + take] = both[:take]
             row += take
         return out
+
+
+class _ChainSampler:
+    """One realisation at a time, as :meth:`GaussianSpectrum.sample` with ``n_chains=None``.
+
+    ``sample`` draws a pair of realisations by one complex FFT and returns the real part; here
+    the two normal vectors are drawn into one work array and scaled straight into the real and
+    imaginary parts of the FFT input (``scale * (a + 1j b)`` has exactly those parts: the
+    cross terms are products with zero), and the FFT writes into a work array. The many large
+    temporaries of a call (page faults on every fresh allocation) are what this saves.
+    """
+
+    def __init__(self, sp: GaussianSpectrum, n: int, dt: float) -> None:
+        self.sp, self.n, self.dt = sp, n, dt
+        self.out = np.empty(n)
+        if sp.kind == "first_order":
+            self.a = math.exp(-sp.bandwidth * dt)
+            self.c = sp.sigma * math.sqrt(-math.expm1(-2 * sp.bandwidth * dt))
+        else:
+            lam = sp._eigenvalues(n, dt)
+            self.m = lam.size
+            self.scale = np.sqrt(lam / self.m)
+            self.w = np.empty(self.m)
+            self.z = np.empty(self.m, dtype=complex)
+            self.y = np.empty(self.m, dtype=complex)
+
+    def __call__(self, rng: np.random.Generator) -> np.ndarray:
+        if self.sp.kind == "first_order":
+            w = rng.standard_normal(self.n)
+            w[1:] *= self.c
+            w[0] *= self.sp.sigma  # the stationary initial value
+            return scipy.signal.lfilter([1.0], [1.0, -self.a], w)
+        rng.standard_normal(out=self.w)
+        np.multiply(self.scale, self.w, out=self.z.real)
+        rng.standard_normal(out=self.w)
+        np.multiply(self.scale, self.w, out=self.z.imag)
+        np.fft.fft(self.z, out=self.y)
+        np.copyto(self.out, self.y.real[: self.n])
+        return self.out
 
 
 @functools.lru_cache(maxsize=16)
