@@ -447,6 +447,26 @@ def test_branch_table_reproduces_the_loop_reference(seed, which):
     np.testing.assert_array_equal(got, ref)
 
 
+@pytest.mark.parametrize("code0", [0, 1, 2])
+def test_hysteresis_state_sequence_equals_the_loop_on_long_paths(code0):
+    # the region-run form of HysteresisLimiter._state_sequence against the reference loop on
+    # sampled paths that jump across the dropout band, sit on the thresholds exactly and
+    # start on any branch (a long rough path, a coarse one, and threshold values only)
+    rng = np.random.default_rng(21 + code0)
+    L, d = HL.level, HL.dropout
+    marks = np.array([-L, -d, d, L, 0.0, np.nextafter(L, 1), np.nextafter(-d, -1), 0.3, -0.3])
+    paths = [
+        GaussianSpectrum("first_order", 1.0, 0.5).sample(20000, 0.01, seed=code0),
+        rng.normal(0, 0.6, 3000),
+        rng.choice(marks, 3000),
+    ]
+    for e in paths:
+        np.testing.assert_array_equal(
+            HL._state_sequence(e, code0), HL._state_sequence_loop(e, code0)
+        )
+    assert HL._state_sequence(np.zeros(0), code0).size == 0
+
+
 def _ivp_loop(zeta: float, r, t_end: float, t_eval: np.ndarray) -> np.ndarray:
     """Unity-feedback loop with a static limiter, by solve_ivp (independent reference)."""
 

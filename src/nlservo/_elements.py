@@ -364,6 +364,10 @@ class Saturation(Element):
         return np.where(e > self.corner, 1, np.where(e < -self.corner, 2, 0))
 
 
+# HysteresisLimiter's branch on a run of samples in region [run], after a run in [before]
+_HL_CODE = np.array([[2, 2, 0, 0, 1]] + [[2, 0, 0, 0, 1]] * 3 + [[2, 0, 0, 1, 1]], dtype=int)
+
+
 class HysteresisLimiter(Element):
     """Hopkins' hysteresis-compensated limiter (Figs. 6c and 34).
 
@@ -461,21 +465,25 @@ class HysteresisLimiter(Element):
     def _state_sequence(self, e: np.ndarray, code0: int) -> np.ndarray:
         # 1 = upper, 2 = lower, 0 = linear; saturate beyond the level, drop out inside the
         # dropout band, hold in between (strict crossings, as the simulator's transitions).
-        d = self.dropout
-        ev = np.full(e.size, np.nan)
-        ev[np.abs(e) < d] = 0
-        ev[e > self.level] = 1
-        ev[e < -self.level] = 2
-        code = _ffill(ev, code0).astype(int)
         # A sampled input can jump across the dropout band (e.g. from 0.3 to -0.3): a
-        # continuous one would have dropped out on the way, so does the element.
-        for _ in range(e.size + 1):
-            wrong = ((code == 1) & (e < d)) | ((code == 2) & (e > -d))
-            if not np.any(wrong):
-                break
-            ev[wrong] = 0
-            code = _ffill(ev, code0).astype(int)
-        return code
+        # continuous one would have dropped out on the way, so does the element. Hence the
+        # state depends only on the input's region (0: e < -L, 1: -L <= e <= -d, 2: |e| < d,
+        # 3: d <= e <= L, 4: e > L) and on the region of the run of samples before: a hold
+        # region keeps a saturated branch only if the run before it saturated on its side.
+        e = np.asarray(e, dtype=float)
+        if e.size == 0:
+            return np.zeros(0, dtype=int)
+        L, d = self.level, self.dropout
+        reg = np.add(e >= -L, e > -d, dtype=np.int8)
+        reg += e >= d
+        reg += e > L
+        starts = np.flatnonzero(reg[1:] != reg[:-1]) + 1
+        run = reg[np.concatenate(([0], starts))]
+        before = np.empty_like(run)
+        before[0] = (2, 4, 0)[code0]  # the initial branch as the region that puts it there
+        before[1:] = run[:-1]
+        code = _HL_CODE[before, run]
+        return np.repeat(code, np.diff(np.concatenate(([0], starts, [e.size]))))
 
 
 class Relay(Element):
