@@ -228,7 +228,12 @@ def keq_monte_carlo(
             held_in = inband & (code != lin)
             band_h[c] = np.count_nonzero(held_in)
             if band_bins:
-                idx = np.clip(np.searchsorted(bedges, a[inband]) - 1, 0, band_bins - 1)
+                # the bin: the inner edges below |y| (as searchsorted(bedges, |y|) - 1: in
+                # the band the outer edges are always one below, never above)
+                a_in = a[inband]
+                idx = np.zeros(a_in.size, dtype=np.intp)
+                for edge in bedges[1:-1]:
+                    idx += a_in > edge
                 bn[c] = np.bincount(idx, minlength=band_bins)
                 bh[c] = np.bincount(idx, weights=held_in[inband], minlength=band_bins)
         if hist is not None:

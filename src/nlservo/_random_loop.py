@@ -253,13 +253,7 @@ class _MarkovInput:
             self.state = self.state @ self.F.T + w @ self.Lq.T
             return r
         if self._i == self._noise.shape[0]:
-            b = min(self._BLOCK, self._left)
-            if b <= 0:
-                raise RuntimeError("_MarkovInput: more steps than n_steps")  # pragma: no cover
-            # one (k, d) @ Lq.T product per step, as in the step-by-step draw
-            self._noise = self.rng.standard_normal((b, self.k, self.F.shape[0])) @ self.Lq.T
-            self._left -= b
-            self._i = 0
+            self._draw_block()
         self.state = self.state @ self.F.T + self._noise[self._i]
         self._i += 1
         return r
@@ -268,7 +262,13 @@ class _MarkovInput:
         b = min(self._BLOCK, self._left)
         if b <= 0:
             raise RuntimeError("_MarkovInput: more steps than n_steps")  # pragma: no cover
-        self._noise = self.rng.standard_normal((b, self.k, self.F.shape[0])) @ self.Lq.T
+        w = self.rng.standard_normal((b, self.k, self.F.shape[0]))
+        if self.F.shape[0] == 1:
+            # one product per sample: w @ Lq.T (one (k, 1) @ (1, 1) product per step) rounds
+            # w * Lq once, as the elementwise product does; no per-step BLAS call
+            self._noise = w * self.Lq[0, 0]
+        else:
+            self._noise = w @ self.Lq.T  # one (k, d) @ Lq.T product per step
         self._left -= b
         self._i = 0
 
@@ -526,13 +526,18 @@ class _Accumulator:
         self.e4 += (e2 * e2).sum(axis=0)
         self.u2 += (u * u).sum(axis=0)
         for b in range(self.cnt.shape[1]):
-            self.cnt[:, b] += np.count_nonzero(code == b, axis=0)
+            self.cnt[:, b] += _count_rows(code == b)
         if band is not None:
             s1, s2, lin = band
             a = np.abs(e)
             inb = (a > s1) & (a < s2)
-            self.band_n += np.count_nonzero(inb, axis=0)
-            self.band_h += np.count_nonzero(inb & (code != lin), axis=0)
+            self.band_n += _count_rows(inb)
+            self.band_h += _count_rows(inb & (code != lin))
+
+
+def _count_rows(mask: np.ndarray) -> np.ndarray:
+    """``np.count_nonzero(mask, axis=0)``, summed in the narrowest integer type that holds it."""
+    return np.add.reduce(mask, axis=0, dtype=np.uint16 if mask.shape[0] < 2**16 else np.intp)
 
 
 def _union_tables(
