@@ -712,9 +712,8 @@ def _run_loops(
     """Step several runs (plants of one order and output row) together in one loop.
 
     Run ``z`` is stepped exactly as alone: its own generator, its own step count from its own
-    start. The runs' keep phases are aligned (a run with a shorter burn-in starts later and
-    is reset to rest at its start), so every run fills its accumulators in the same blocks as
-    a run of its own; the work of each step is one set of numpy calls on arrays stacked over
+    start. The runs' keep phases are aligned (a run with a shorter burn-in starts later, from
+    rest), so every run fills its accumulators in the same blocks as a run of its own; the work of each step is one set of numpy calls on arrays stacked over
     runs, elements and realisations, with the matrix products per (run, element) slice.
     """
     R = len(runs)
@@ -724,6 +723,10 @@ def _run_loops(
     if halving:  # keep both grids aligned: even counts
         n_burns = [nb + nb % 2 for nb in n_burns]
         n_keep += n_keep % 2
+    # the runs in the order they start (longest burn-in first): the started runs are always a
+    # leading block of the stacked arrays, which grow as runs start
+    order = sorted(range(R), key=lambda z: -n_burns[z])
+    runs, n_burns = [runs[z] for z in order], [n_burns[z] for z in order]
     g0 = max(n_burns)  # the global step at which every run starts its keep phase
     offs_run = [g0 - nb for nb in n_burns]  # even with halving: the coarse grids stay aligned
     n_glob = g0 + n_keep
@@ -770,10 +773,9 @@ def _run_loops(
     flat, ncol = table.ravel(), table.shape[1]  # the merged table, indexed state * ncol + position
     # x[z, j] holds run z's chains for element j: every matmul is, slice by slice, the (k, n)
     # product of a single run (bit for bit) and the elementwise steps are shared
-    x = np.zeros((R, m, k, n_x))
-    x2 = np.zeros((R, m, k, n_x))
-    code = np.zeros((R, m, k), dtype=np.intp)  # a valid state until the run starts
-    code2 = np.zeros((R, m, k), dtype=np.intp)
+    x = x2 = np.zeros((0, m, k, n_x))  # the started runs
+    code = code2 = np.zeros((0, m, k), dtype=np.intp)
+    a = 0
     starts: dict[int, list[int]] = {}
     for z, o in enumerate(offs_run):
         starts.setdefault(o, []).append(z)
@@ -805,30 +807,31 @@ def _run_loops(
         for gi in range(nc):
             g = g0_chunk + gi
             new = starts.get(g)
-            if new is not None:
-                x[new] = 0.0
-                x2[new] = 0.0
-            r = r_chunk[gi]
+            if new is not None:  # runs starting now, from rest
+                rest = np.zeros((len(new), m, k, n_x))
+                x, x2 = np.concatenate([x, rest]), np.concatenate([x2, rest])
+                a += len(new)
+                PhiT_a, PhiT2_a = PhiT[:a], PhiT2[:a]
+                Gam_a, Gam2_a = [G[:a] for G in Gam], [G[:a] for G in Gam2]
+            r = r_chunk[gi, :a]
             e = r - x @ C
             if new is not None:
-                for z in new:
-                    code[z] = initial_codes(e[z])
+                code = np.concatenate([code, [initial_codes(e[z]) for z in new]])
             code = flat.take(code * ncol + np.searchsorted(t_pos, e))
             u = gains[code] * e + offs[code]
-            x = x @ PhiT
+            x = x @ PhiT_a
             for j in range(n_x):  # += u * Gam by columns: the broadcast product is slow for small n
-                x[..., j] += u * Gam[j]
+                x[..., j] += u * Gam_a[j]
             coarse_step = halving and g % 2 == 0
             if coarse_step:
                 e2 = r - x2 @ C
                 if new is not None:
-                    for z in new:
-                        code2[z] = initial_codes(e2[z])
+                    code2 = np.concatenate([code2, [initial_codes(e2[z]) for z in new]])
                 code2 = flat.take(code2 * ncol + np.searchsorted(t_pos, e2))
                 u2 = gains[code2] * e2 + offs[code2]
-                x2 = x2 @ PhiT2
+                x2 = x2 @ PhiT2_a
                 for j in range(n_x):
-                    x2[..., j] += u2 * Gam2[j]
+                    x2[..., j] += u2 * Gam2_a[j]
             if g >= g0:
                 i = g - g0
                 buf_e[:, :, bi], buf_u[:, :, bi], buf_c[:, :, bi], buf_r[:, bi] = (
@@ -862,7 +865,7 @@ def _run_loops(
                                 )
                     bi = cj = 0
 
-    return [
+    results = [
         tuple(
             _loop_result(
                 fine[z][j],
@@ -880,6 +883,10 @@ def _run_loops(
         )
         for z in range(R)
     ]
+    out: list = [None] * R
+    for z, res in zip(order, results, strict=True):
+        out[z] = res
+    return out
 
 
 def _loop_result(
