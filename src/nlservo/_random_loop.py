@@ -732,6 +732,10 @@ def _run_loops(
     n_glob = g0 + n_keep
     n_x = runs[0][0].order
     C = runs[0][0].C
+    # an output row (0, ..., 1, ..., 0) picks a state: x @ C is then that state exactly (the
+    # product by one and the products by zero are exact, so are the sums, in any order)
+    unit = np.flatnonzero(C)
+    pick = int(unit[0]) if unit.size == 1 and C[unit[0]] == 1.0 else None
     disc = [_discretise(ss.A, ss.B, dt) for ss, _, _ in runs]
     disc2 = [_discretise(ss.A, ss.B, 2 * dt) for ss, _, _ in runs]
     # per-run Phi.T as F-ordered slices (the layout of a single run's Phi.T), Gam by column
@@ -814,7 +818,7 @@ def _run_loops(
                 PhiT_a, PhiT2_a = PhiT[:a], PhiT2[:a]
                 Gam_a, Gam2_a = [G[:a] for G in Gam], [G[:a] for G in Gam2]
             r = r_chunk[gi, :a]
-            e = r - x @ C
+            e = r - (x @ C if pick is None else x[..., pick])
             if new is not None:
                 code = np.concatenate([code, [initial_codes(e[z]) for z in new]])
             code = flat.take(code * ncol + np.searchsorted(t_pos, e))
@@ -824,7 +828,7 @@ def _run_loops(
                 x[..., j] += u * Gam_a[j]
             coarse_step = halving and g % 2 == 0
             if coarse_step:
-                e2 = r - x2 @ C
+                e2 = r - (x2 @ C if pick is None else x2[..., pick])
                 if new is not None:
                     code2 = np.concatenate([code2, [initial_codes(e2[z]) for z in new]])
                 code2 = flat.take(code2 * ncol + np.searchsorted(t_pos, e2))
