@@ -587,6 +587,8 @@ def test_random_loop_plant_sweep_equals_separate_runs(inp, halving):
         simulate_random_loop(plants[:2], SAT, burn_in=[1.0, -1.0], **kw)
     with pytest.raises(ValueError, match="plant"):
         simulate_random_loop([], SAT, **kw)
+    with pytest.raises(ValueError, match="burn_in"):
+        simulate_random_loop(plants[0], SAT, burn_in=[1.0], **kw)
 
 
 def test_random_loop_sweep_against_the_sampled_loop():

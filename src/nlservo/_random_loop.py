@@ -573,7 +573,9 @@ def _union_tables(
 
 def _per_plant(name: str, value, n: int, multi: bool) -> list:
     """``value`` for each of ``n`` plants: a list or tuple of ``n``, or one value for all."""
-    if multi and isinstance(value, list | tuple):
+    if isinstance(value, list | tuple):
+        if not multi:
+            raise ValueError(f"{name} must be one value for a single plant, got {value!r}")
         if len(value) != n:
             raise ValueError(f"{name} must be one value or one per plant ({n}), got {len(value)}")
         return list(value)
