@@ -1,4 +1,5 @@
-"""LapackRadau: scipy's Radau with direct LAPACK calls gives scipy's solution bit for bit."""
+"""LapackRadau gives scipy's Radau solution bit for bit; SmallRadau (the same algorithm in
+Python floats) agrees with it to rounding."""
 
 from __future__ import annotations
 
@@ -58,3 +59,125 @@ def test_non_finite_values_are_refused_as_scipy_does():
         solve_ivp(bad, (0.0, 1.0), [1.0], method=LapackRadau)
     with pytest.raises(ValueError, match="infs or NaNs"):
         solve_ivp(bad, (0.0, 1.0), [1.0], method="Radau")
+
+
+# -- SmallRadau: scipy's algorithm in Python floats --------------------------------------------
+
+from nlservo.hardware._radau import SmallRadau  # noqa: E402
+
+
+@pytest.mark.parametrize("rtol", [1e-6, 1e-9])
+def test_small_radau_takes_scipys_steps(rtol):
+    # the same algorithm: the same number of steps, evaluations, Jacobians and LU
+    # factorisations on a stiff problem, the first steps equal to rounding, and solutions
+    # that agree far inside the tolerance
+    kw = dict(rtol=rtol, atol=1e-9, dense_output=True)
+    ref = solve_ivp(_van_der_pol, (0.0, 1500.0), [2.0, 0.0], method="Radau", **kw)
+    got = solve_ivp(_van_der_pol, (0.0, 1500.0), [2.0, 0.0], method=SmallRadau, **kw)
+    assert ref.success and got.success and ref.t.size > 100
+    assert got.t.size == ref.t.size
+    assert (got.njev, got.nlu) == (ref.njev, ref.nlu)
+    assert abs(got.nfev - ref.nfev) <= 1e-3 * ref.nfev
+    np.testing.assert_allclose(got.t[:15], ref.t[:15], rtol=1e-13, atol=0)
+    np.testing.assert_allclose(got.y[:, -1], ref.y[:, -1], rtol=0, atol=1e-10)
+    tt = np.linspace(0.0, 1500.0, 777)
+    np.testing.assert_allclose(got.sol(tt), ref.sol(tt), rtol=0, atol=1e3 * rtol)
+
+
+def test_small_radau_list_fun_gives_the_array_route():
+    # list_fun only saves the array conversions: the same solution bit for bit
+    def f_list(t, y):
+        return _van_der_pol(t, y, mu=50.0)
+
+    kw = dict(rtol=1e-8, atol=1e-10)
+    a = solve_ivp(f_list, (0.0, 100.0), [2.0, 0.0], method=SmallRadau, **kw)
+    b = solve_ivp(f_list, (0.0, 100.0), [2.0, 0.0], method=SmallRadau, list_fun=f_list, **kw)
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.y, b.y)
+
+
+class _ListRadau(SmallRadau):
+    _scalar_path = False  # one state through the general (list) code
+
+
+def test_small_radau_scalar_path_equals_the_general_code():
+    from nlservo.hardware import OpAmp, RegenerativeComparator
+
+    comp = RegenerativeComparator.positive_feedback(10.0, 5.0, OpAmp.from_table1("K2-W"))
+    w = 2 * math.pi * 200.0
+
+    def f(t, z):
+        return [comp.rhs(z[0], 20.0 * math.sin(w * t))]
+
+    def cross(t, z):
+        return z[0]
+
+    kw = dict(rtol=1e-9, atol=1e-8, events=cross, max_step=1e-4, list_fun=f)
+    with np.errstate(divide="ignore"):
+        a = solve_ivp(f, (0.0, 0.01), [-10.0], method=SmallRadau, **kw)
+        b = solve_ivp(f, (0.0, 0.01), [-10.0], method=_ListRadau, **kw)
+    assert a.t_events[0].size >= 3
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.y, b.y)
+    np.testing.assert_array_equal(a.t_events[0], b.t_events[0])
+
+
+def test_small_radau_comparator_events_agree_with_scipy():
+    from nlservo.hardware import OpAmp, RegenerativeComparator
+
+    comp = RegenerativeComparator.positive_feedback(10.0, 5.0, OpAmp.from_table1("K2-W"))
+    w = 2 * math.pi * 200.0
+
+    def f(t, z):
+        return [comp.rhs(z[0], 20.0 * math.sin(w * t))]
+
+    def cross(t, z):
+        return z[0]
+
+    kw = dict(rtol=1e-9, atol=1e-8, events=cross, max_step=1e-4)
+    with np.errstate(divide="ignore"):
+        ref = solve_ivp(f, (0.0, 0.01), [-10.0], method="Radau", **kw)
+        got = solve_ivp(f, (0.0, 0.01), [-10.0], method=SmallRadau, **kw)
+    assert ref.t_events[0].size >= 3 and got.t_events[0].size == ref.t_events[0].size
+    # switching instants to 1e-12 s (the switching takes ~1e-5 s)
+    np.testing.assert_allclose(got.t_events[0], ref.t_events[0], rtol=0, atol=1e-12)
+    # the flat clamp makes the step control sensitive to rounding: the counts agree to 5 %
+    assert abs(got.t.size - ref.t.size) <= 0.05 * ref.t.size
+
+
+def test_small_radau_three_states_agree_with_scipy():
+    # a stiff 3-state linear system with a known solution, through the list code
+    lam = np.array([-1.0, -30.0, -1e3])
+    Q = np.array([[1.0, 2.0, 0.5], [0.0, 1.0, -1.0], [1.0, 0.0, 1.0]])
+    A = Q @ np.diag(lam) @ np.linalg.inv(Q)
+
+    def f(t, y):
+        return A @ y
+
+    y0 = np.array([1.0, -2.0, 3.0])
+    kw = dict(rtol=1e-9, atol=1e-12)
+    ref = solve_ivp(f, (0.0, 5.0), y0, method="Radau", **kw)
+    assert 20 < ref.t.size < 2000
+    got = solve_ivp(f, (0.0, 5.0), y0, method=SmallRadau, **kw)
+    exact = Q @ (np.exp(lam * 5.0) * np.linalg.solve(Q, y0))
+    assert got.t.size == ref.t.size and (got.njev, got.nlu) == (ref.njev, ref.nlu)
+    np.testing.assert_allclose(got.y[:, -1], ref.y[:, -1], rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(got.y[:, -1], exact, rtol=1e-7, atol=1e-11)
+
+
+def test_small_radau_refuses_non_finite_values_and_sparse_jacobians():
+    def bad(t, y):
+        return [np.nan * y[0]]
+
+    with pytest.raises(ValueError, match="infs or NaNs"):
+        solve_ivp(bad, (0.0, 1.0), [1.0], method=SmallRadau)
+    from scipy.sparse import csc_matrix
+
+    with pytest.raises(ValueError, match="dense Jacobian"):
+        solve_ivp(
+            lambda t, y: -y,
+            (0.0, 1.0),
+            [1.0, 2.0],
+            method=SmallRadau,
+            jac_sparsity=csc_matrix(np.eye(2)),
+        )

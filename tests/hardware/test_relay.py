@@ -158,3 +158,18 @@ def test_switching_delay_slew_limit_and_ideal_limit():
         c.switching_delay(-1.0)
     with pytest.raises(ValueError, match="unity_gain"):
         RegenerativeComparator(10.0, 5.0, 10.0, dc_gain=1e4).switching_delay(1.0)
+
+
+def test_rhs_closure_is_rhs_bit_for_bit():
+    # the integrators call RegenerativeComparator._rhs_function(): the same value as rhs
+    from nlservo.hardware import OpAmp, RegenerativeComparator
+
+    rng = np.random.default_rng(3)
+    for comp in (
+        RegenerativeComparator.positive_feedback(10.0, 5.0, OpAmp.from_table1("K2-W")),
+        RegenerativeComparator.schmitt(10.0, 1.0),
+        RegenerativeComparator(h=1.0, delta=0.5, clamp=1.0, dc_gain=100.0, unity_gain=1e6),
+    ):
+        fast = comp._rhs_function()
+        for y, x in rng.uniform(-3.0, 3.0, size=(200, 2)) * comp.clamp:
+            assert fast(y, x) == comp.rhs(y, x)

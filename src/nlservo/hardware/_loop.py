@@ -14,6 +14,7 @@ import math
 from bisect import bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from operator import mul
 
 import control
 import numpy as np
@@ -23,7 +24,7 @@ from scipy.optimize import brentq
 
 from .._metrics import ResponseBase
 from .._validate import positive
-from ._radau import LapackRadau
+from ._radau import SmallRadau
 from ._relay import RegenerativeComparator
 
 __all__ = [
@@ -222,6 +223,8 @@ class ComparatorElement:
         # RegenerativeComparator.output in scalar floats (the same operations as its np.clip)
         self._h = comparator.h
         self._y_sat = comparator.reshape * comparator.clamp
+        # RegenerativeComparator.rhs as a closure (the same value bit for bit)
+        self._rhs = comparator._rhs_function()
 
     def initial(self, e0: float) -> tuple[list[float], int]:
         c = self.comparator
@@ -231,7 +234,7 @@ class ComparatorElement:
         return float(self._h * min(max(z[0] / self._y_sat, -1.0), 1.0)) / self.v
 
     def deriv(self, e: float, z: np.ndarray, mode: int) -> list[float]:
-        return [self.beta * self.comparator.rhs(z[0], e * self.v)]
+        return [self.beta * self._rhs(z[0], e * self.v)]
 
     def guards(self, mode: int) -> list[tuple[float, int, int]]:
         return []
@@ -467,7 +470,8 @@ def simulate_circuit(
     x0 : array_like, optional
         Initial plant state (basis of ``control.ss(plant)``).
     method : str
-        ``solve_ivp`` method ("DOP853"; "Radau" for stiff comparator dynamics).
+        ``solve_ivp`` method ("DOP853"; "Radau" for stiff comparator dynamics, run as
+        :class:`~nlservo.hardware._radau.SmallRadau`: scipy's Radau algorithm in floats).
     rtol, atol : float
         Tolerances.
     max_step : float
@@ -528,6 +532,31 @@ def simulate_circuit(
             out[n:] = element.deriv(e, zz, mode)
             return out
 
+    # the same right-hand side on lists of floats, for SmallRadau (no array round trips)
+    a_rows, b_l, c_l = A.tolist(), b.tolist(), C.tolist()
+    deriv = element.deriv
+    output = element.output
+    memoryless = getattr(element, "n_states", None) == 0
+
+    def rhs_list_for(mode):
+        if memoryless:
+
+            def rhs_list(t, s):
+                u = output(r - sum(map(mul, c_l, s)), (), mode)
+                return [sum(map(mul, row, s)) + bi * u for row, bi in zip(a_rows, b_l, strict=True)]
+
+        else:
+
+            def rhs_list(t, s):
+                e = r - sum(map(mul, c_l, s))
+                zz = s[n:]
+                u = output(e, zz, mode)
+                out = [sum(map(mul, row, s)) + bi * u for row, bi in zip(a_rows, b_l, strict=True)]
+                out += deriv(e, zz, mode)
+                return out
+
+        return rhs_list
+
     pieces = []
     t = 0.0
     for _ in range(max_events):
@@ -541,18 +570,24 @@ def simulate_circuit(
             ev.terminal = True
             ev.direction = direction
             evs.append(ev)
+        extra = {}
+        solver = method
+        if method == "Radau":  # scipy's Radau algorithm, in floats
+            solver = SmallRadau
+            extra["list_fun"] = rhs_list_for(mode)
         with np.errstate(divide="ignore"):
             sol = solve_ivp(
                 rhs,
                 (t, t_end),
                 state,
-                method=LapackRadau if method == "Radau" else method,  # bit for bit scipy's
+                method=solver,
                 rtol=rtol,
                 atol=atol,
                 dense_output=True,
                 events=evs or None,
                 args=(mode,),
                 max_step=max_step,
+                **extra,
             )
         if sol.status < 0:
             raise RuntimeError(f"solve_ivp failed: {sol.message}")

@@ -29,7 +29,7 @@ from .._elements import Relay
 from .._validate import nonnegative, positive, positive_or_inf
 from ._amp import OpAmp
 from ._diode import DeadZoneLimiter, Diode, FeedbackLimiter
-from ._radau import LapackRadau
+from ._radau import SmallRadau
 
 __all__ = [
     "RegenerativeComparator",
@@ -214,6 +214,29 @@ class RegenerativeComparator:
             return r
         return self.slew_rate * math.tanh(r / self.slew_rate)
 
+    def _rhs_function(self) -> Callable[[float, float], float]:
+        """:meth:`rhs` as a closure over its constants: the same operations in the same order,
+        hence the same value bit for bit, without the per-call attribute look-ups."""
+        if math.isinf(self.unity_gain):
+            raise ValueError("rhs needs a finite unity_gain")
+        L, wt, beta, a0 = self.clamp, self.unity_gain, self.beta, self.dc_gain
+        c, sr = self.clamp_stiffness, self.slew_rate
+        tanh = math.tanh
+
+        if math.isinf(sr):
+
+            def rhs(y: float, x: float) -> float:
+                excess = y - L if y > L else (y + L if y < -L else 0.0)
+                return wt * (x + beta * y) - y * wt / a0 - c * wt * excess
+
+        else:
+
+            def rhs(y: float, x: float) -> float:
+                excess = y - L if y > L else (y + L if y < -L else 0.0)
+                return sr * tanh((wt * (x + beta * y) - y * wt / a0 - c * wt * excess) / sr)
+
+        return rhs
+
     def output(self, y: float | np.ndarray) -> float | np.ndarray:
         """Reshaped output ``h clip(y / (rho L), -1, 1)``."""
         return self.h * np.clip(np.asarray(y) / (self.reshape * self.clamp), -1.0, 1.0)
@@ -231,9 +254,10 @@ class RegenerativeComparator:
         """
         positive("t_end", t_end)
         y0 = -self.clamp if y0 is None else float(y0)
+        rhs = self._rhs_function()
 
         def f(t, z):
-            return [self.rhs(z[0], x(t))]
+            return [rhs(z[0], x(t))]
 
         def crossing(t, z):
             return z[0]
@@ -243,11 +267,12 @@ class RegenerativeComparator:
                 f,
                 (0.0, t_end),
                 [y0],
-                method=LapackRadau,  # scipy's Radau, bit for bit
+                method=SmallRadau,  # scipy's Radau algorithm in floats
                 rtol=1e-9,
                 atol=1e-9 * self.clamp,
                 events=crossing,
                 dense_output=True,
+                list_fun=f,
                 max_step=max_step,
             )
 
@@ -341,16 +366,22 @@ class RegenerativeComparator:
 
         crossing.terminal = True
         crossing.direction = 1
+        rhs = self._rhs_function()
+
+        def f(t, z):
+            return [rhs(z[0], x0 + s * t)]
+
         with np.errstate(divide="ignore"):  # Radau's step control on an exactly flat clamp
             sol = solve_ivp(
-                lambda t, z: [self.rhs(z[0], x0 + s * t)],
+                f,
                 (0.0, horizon),
                 [-self.clamp],
-                method=LapackRadau,  # scipy's Radau, bit for bit
+                method=SmallRadau,  # scipy's Radau algorithm in floats
                 rtol=1e-9,
                 atol=1e-9 * self.clamp,
                 events=crossing,
                 max_step=lead / 20.0,
+                list_fun=f,
             )
         te = sol.t_events[0]
         if te.size == 0:
@@ -629,10 +660,11 @@ class DiodeBacklash:
             (t[0], t[-1]),
             [y0],
             t_eval=t,
-            method=LapackRadau,  # scipy's Radau, bit for bit
+            method=SmallRadau,  # scipy's Radau algorithm in floats
             rtol=1e-9,
             atol=1e-10,
             max_step=(t[-1] - t[0]) / 2000,
+            list_fun=f,
         )
         return sol.y[0]
 
