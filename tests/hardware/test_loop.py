@@ -109,3 +109,41 @@ def test_crossings_from_the_shared_grid_samples_match_scalar_sampling():
     for tc in up:
         assert abs(resp._scalar(tc, "e")) < 1e-12
     assert osc.period == pytest.approx(float(np.diff(up)[-1]), rel=1e-3)
+
+
+def test_vectorised_queries_equal_the_point_by_point_ones():
+    # u_at / edot_at on an array: one interpolant call per piece, the element point by point
+    # in its piece's mode; the same values as the scalar queries (to rounding in c x)
+    import control
+
+    from nlservo.hardware import (
+        ComparatorElement,
+        DiodeLimiter,
+        LatchedCurve,
+        RegenerativeComparator,
+        StaticCurve,
+        simulate_circuit,
+    )
+
+    soft = StaticCurve(DiodeLimiter(25.0), x_range=1.5, scale_in=50.0, scale_out=50.0)
+    G = control.tf([1], [1, 1.6, 0])
+    latched = simulate_circuit(G, LatchedCurve(soft, 0.5, 0.2), r=1.0, t_end=20.0)
+    assert len(latched.pieces) >= 2  # the modes change along the response
+    comp = RegenerativeComparator.schmitt(10.0, 1.0)
+    loop = simulate_circuit(
+        control.tf([-1.0, 1.0], [1.0, 2.0, 1.0]),
+        ComparatorElement(comp, 10.0, 1e-3),
+        r=0.0,
+        t_end=6.0,
+        method="Radau",
+        rtol=1e-7,
+        atol=1e-9,
+    )
+    for resp, t_end in ((latched, 20.0), (loop, 6.0)):
+        t = np.linspace(0.0, t_end, 1201)
+        for query in (resp.u_at, resp.edot_at):
+            vec = query(t)
+            pointwise = np.array([query(float(tk)) for tk in t])
+            assert vec.shape == t.shape
+            np.testing.assert_allclose(vec, pointwise, rtol=0, atol=1e-13)
+        assert isinstance(resp.edot_at(1.0), float)

@@ -305,6 +305,10 @@ class CircuitResponse(ResponseBase):
         The vectorised :meth:`state_at`: each time goes to the piece :meth:`state_at` would
         pick, and each piece's dense output is called once for all its times.
         """
+        return self._states_and_pieces(t)[0]
+
+    def _states_and_pieces(self, t) -> tuple[np.ndarray, np.ndarray]:
+        # states_at, with the index of the piece each time went to
         t = np.asarray(t, dtype=float).reshape(-1)
         which = np.full(t.size, len(self.pieces) - 1)
         free = np.ones(t.size, dtype=bool)
@@ -319,17 +323,32 @@ class CircuitResponse(ResponseBase):
             if out is None:
                 out = np.empty((s.shape[0], t.size))
             out[:, sel] = s
-        return np.zeros((self.A.shape[0], 0)) if out is None else out
+        return (np.zeros((self.A.shape[0], 0)) if out is None else out), which
 
     def _vec(self, t, what: str):
         t = np.asarray(t, dtype=float)
-        if what == "e" and t.ndim:
-            # e = r - c x needs no element evaluation: one interpolant call per piece
-            n = self.A.shape[0]
-            x = self.states_at(t)[:n]
-            return (self.r - self.C.reshape(-1) @ x).reshape(t.shape)
-        out = np.array([self._scalar(tk, what) for tk in t.reshape(-1)]).reshape(t.shape)
-        return out if out.ndim else float(out)
+        if not t.ndim:
+            return self._scalar(float(t), what)
+        # one interpolant call per piece for all the times (not one per time); the element
+        # is evaluated point by point in its piece's mode, as _scalar does
+        n = self.A.shape[0]
+        states, which = self._states_and_pieces(t)
+        x = states[:n]
+        c = self.C.reshape(-1)
+        e = self.r - c @ x
+        if what == "e":
+            return e.reshape(t.shape)
+        out = self.element.output
+        modes = [p[3] for p in self.pieces]
+        u = np.array(
+            [
+                out(float(ek), states[n:, k], modes[w])
+                for k, (ek, w) in enumerate(zip(e, which, strict=True))
+            ]
+        )
+        if what == "u":
+            return u.reshape(t.shape)
+        return (-(c @ (self.A @ x + self.B[:, :1] * u))).reshape(t.shape)
 
     def e_at(self, t):
         """Error ``e = r - c`` at ``t``."""
