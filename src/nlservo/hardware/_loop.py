@@ -14,7 +14,6 @@ import math
 from bisect import bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from operator import mul
 
 import control
 import numpy as np
@@ -24,8 +23,12 @@ from scipy.optimize import brentq
 
 from .._metrics import ResponseBase
 from .._validate import positive
+from ._dop853 import SmallDOP853
 from ._radau import SmallRadau
 from ._relay import RegenerativeComparator
+
+#: solve_ivp methods run by this package's float implementations of the same algorithms
+_SMALL = {"Radau": SmallRadau, "DOP853": SmallDOP853}
 
 __all__ = [
     "StaticCurve",
@@ -457,6 +460,45 @@ class CircuitResponse(ResponseBase):
         )
 
 
+def _terms(coef, names: list[str]) -> str:
+    terms = [f"{float(a)!r} * {v}" for a, v in zip(coef, names, strict=True) if a != 0.0]
+    return "(" + " + ".join(terms) + ")" if terms else "0.0"
+
+
+def _list_rhs(A: np.ndarray, b: np.ndarray, C: np.ndarray, r: float, element):
+    """``mode -> rhs(t, s)``: the loop's right-hand side on a list of floats.
+
+    ``dx/dt = A x + b u``, ``u = element.output(r - c x, z, mode)``, ``dz/dt = element.deriv``:
+    the plant's part written out as straight-line float arithmetic for its size (source made
+    from the matrices' entries, zero entries left out), which costs a fraction of the numpy
+    operations on arrays of two or three numbers.
+    """
+    n = A.shape[0]
+    memoryless = getattr(element, "n_states", None) == 0
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b)) and np.all(np.isfinite(C))):
+        raise ValueError("plant must have finite coefficients")
+    x = [f"x_{j}" for j in range(n)]
+    unpack = ", ".join(x) + ","
+    head = f"{unpack} = s" if memoryless else f"{unpack} = s[:{n}]"
+    z = "()" if memoryless else f"s[{n}:]"
+    rows = ", ".join(f"{_terms(A[i], x)} + {float(b[i])!r} * u" for i in range(n))
+    tail = f"[{rows}]" if memoryless else f"[{rows}] + deriv(e, zz, mode)"
+    src = (
+        "def make(r, output, deriv, mode):\n"
+        "    def rhs(t, s):\n"
+        f"        {head}\n"
+        f"        e = r - {_terms(C, x)}\n"
+        f"        zz = {z}\n"
+        "        u = output(e, zz, mode)\n"
+        f"        return {tail}\n"
+        "    return rhs\n"
+    )
+    namespace: dict = {}
+    exec(compile(src, f"<simulate_circuit rhs, {n} states>", "exec"), namespace)  # noqa: S102
+    make = namespace["make"]
+    return lambda mode: make(float(r), element.output, element.deriv, mode)
+
+
 def simulate_circuit(
     plant: control.TransferFunction | control.StateSpace,
     element,
@@ -489,8 +531,9 @@ def simulate_circuit(
     x0 : array_like, optional
         Initial plant state (basis of ``control.ss(plant)``).
     method : str
-        ``solve_ivp`` method ("DOP853"; "Radau" for stiff comparator dynamics, run as
-        :class:`~nlservo.hardware._radau.SmallRadau`: scipy's Radau algorithm in floats).
+        ``solve_ivp`` method ("DOP853"; "Radau" for stiff comparator dynamics). These two run
+        as ``SmallDOP853`` and ``SmallRadau`` (``nlservo.hardware._dop853``, ``_radau``):
+        scipy's algorithms, step for step, in Python floats.
     rtol, atol : float
         Tolerances.
     max_step : float
@@ -551,30 +594,8 @@ def simulate_circuit(
             out[n:] = element.deriv(e, zz, mode)
             return out
 
-    # the same right-hand side on lists of floats, for SmallRadau (no array round trips)
-    a_rows, b_l, c_l = A.tolist(), b.tolist(), C.tolist()
-    deriv = element.deriv
-    output = element.output
-    memoryless = getattr(element, "n_states", None) == 0
-
-    def rhs_list_for(mode):
-        if memoryless:
-
-            def rhs_list(t, s):
-                u = output(r - sum(map(mul, c_l, s)), (), mode)
-                return [sum(map(mul, row, s)) + bi * u for row, bi in zip(a_rows, b_l, strict=True)]
-
-        else:
-
-            def rhs_list(t, s):
-                e = r - sum(map(mul, c_l, s))
-                zz = s[n:]
-                u = output(e, zz, mode)
-                out = [sum(map(mul, row, s)) + bi * u for row, bi in zip(a_rows, b_l, strict=True)]
-                out += deriv(e, zz, mode)
-                return out
-
-        return rhs_list
+    # the same right-hand side on lists of floats, for the float solvers (no array round trips)
+    rhs_list_for = _list_rhs(A, b, C, r, element)
 
     pieces = []
     t = 0.0
@@ -590,9 +611,8 @@ def simulate_circuit(
             ev.direction = direction
             evs.append(ev)
         extra = {}
-        solver = method
-        if method == "Radau":  # scipy's Radau algorithm, in floats
-            solver = SmallRadau
+        solver = _SMALL.get(method, method) if isinstance(method, str) else method
+        if solver is not method:  # scipy's algorithm, in floats
             extra["list_fun"] = rhs_list_for(mode)
         with np.errstate(divide="ignore"):
             sol = solve_ivp(
