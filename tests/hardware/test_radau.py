@@ -181,3 +181,44 @@ def test_small_radau_refuses_non_finite_values_and_sparse_jacobians():
             method=SmallRadau,
             jac_sparsity=csc_matrix(np.eye(2)),
         )
+
+
+class _NoGeneratedRadau(SmallRadau):
+    _generated_path = False  # 2+ states through the list code
+
+
+@pytest.mark.parametrize("plant_den", [[1.0, 1.0], [1.0, 2.0, 1.0]])
+def test_small_radau_generated_code_equals_the_list_code(plant_den):
+    # the collocation system written out for the size: the list code's operations exactly
+    import control
+
+    from nlservo.hardware import ComparatorElement, RegenerativeComparator, _loop, simulate_circuit
+
+    comp = RegenerativeComparator.schmitt(10.0, 1.0)
+    plant = control.tf([1.0], plant_den)
+    out = []
+    for cls in (SmallRadau, _NoGeneratedRadau):
+        saved = _loop._SMALL["Radau"]
+        _loop._SMALL["Radau"] = cls
+        try:
+            resp = simulate_circuit(
+                plant, ComparatorElement(comp, 10.0, 1e-3), r=0.0, t_end=4.0, method="Radau",
+                rtol=1e-7, atol=1e-9, x0=[0.5] + [0.0] * (len(plant_den) - 2),
+            )  # fmt: skip
+        finally:
+            _loop._SMALL["Radau"] = saved
+        out.append(resp)
+    a, b = out
+    assert sum(p[4].size for p in a.pieces) > 100
+    for pa, pb in zip(a.pieces, b.pieces, strict=True):
+        np.testing.assert_array_equal(pa[4], pb[4])
+    t = np.linspace(0.0, 4.0, 801)
+    np.testing.assert_array_equal(a.states_at(t), b.states_at(t))
+
+
+def test_small_radau_generated_source_is_the_size_asked():
+    from nlservo.hardware._radau import _collocation_function, _collocation_source
+
+    src = _collocation_source(3)
+    assert "x_2 = (x_2) / ar_2_2" in src and "x_3" not in src
+    assert _collocation_function(3) is _collocation_function(3)  # compiled once

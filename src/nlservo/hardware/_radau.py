@@ -81,6 +81,7 @@ _P = _sr.P.tolist()
 _NEWTON_MAXITER = _sr.NEWTON_MAXITER
 _MIN_FACTOR = float(_sr.MIN_FACTOR)
 _MAX_FACTOR = float(_sr.MAX_FACTOR)
+_GENERATED_MAX = 8  # larger systems keep the list code
 
 
 def _lu_factor(a: list[list]) -> tuple[list[list], list[int]]:
@@ -153,6 +154,132 @@ def _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old) -> float:
     return min(1.0, multiplier) * (math.inf if error_norm == 0 else error_norm**-0.25)
 
 
+def _collocation_source(n: int) -> str:
+    """Source of :meth:`SmallRadau._collocation` for ``n`` states written out: the same
+    operations in the same order as the list code (the LU solves' substitutions included),
+    on local floats instead of lists."""
+    J = range(n)
+
+    def vec(fmt: str) -> str:
+        return ", ".join(fmt.format(j=j) for j in J)
+
+    def names(prefix: str) -> str:
+        return ", ".join(f"{prefix}_{j}" for j in J) + ","
+
+    L = ["def collocation(fun, t, y, h, Z0, scale, tol, lu_r, lu_c):"]
+    a = L.append
+    a("    m_r, m_c = MU_REAL / h, MU_COMPLEX / h")
+    a("    (ar, pr), (ac, pc) = lu_r, lu_c")
+    for tag in ("r", "c"):
+        for i in J:
+            a(f"    {', '.join(f'a{tag}_{i}_{j}' for j in J)}, = a{tag}[{i}]")
+        a(f"    {names('p' + tag)} = p{tag}")
+    a(f"    {names('y')} = y")
+    for i in range(3):
+        a(f"    {names(f'z{i}')} = Z0[{i}]")
+    for i in range(3):
+        a(
+            f"    {names(f'w{i}')} = "
+            + vec(f"I{i}0 * z0_{{j}} + I{i}1 * z1_{{j}} + I{i}2 * z2_{{j}}")
+        )
+    a("    t0, t1, t2 = t + h * C0, t + h * C1, t + h * C2")
+    a(f"    {names('q')} = " + vec("1.0 / scale[{j}]"))
+    a(f"    root_size = sqrt({3 * n})")
+    a("    dW_norm_old = None")
+    a("    converged = False")
+    a("    rate = None")
+    a("    nfev = 0")
+    a("    k = 0")
+    a("    for k in range(NEWTON_MAXITER):")
+    for i in range(3):
+        a(f"        {names(f'F{i}')} = fun(t{i}, [" + vec(f"y_{{j}} + z{i}_{{j}}") + "])")
+    a("        nfev += 3")
+    fin = " and ".join(f"isfinite(F{i}_{j})" for i in range(3) for j in J)
+    a(f"        if not ({fin}):")
+    a("            break")
+    for j in J:
+        a(f"        fr_{j} = F0_{j} * tr0 + F1_{j} * tr1 + F2_{j} * tr2 - m_r * w0_{j}")
+        a(
+            f"        fc_{j} = F0_{j} * tc0 + F1_{j} * tc1 + F2_{j} * tc2"
+            f" - m_c * complex(w1_{j}, w2_{j})"
+        )
+    for tag, fin_fn in (("r", "isfinite"), ("c", "cisfinite")):
+        a(f"        if not ({' and '.join(f'{fin_fn}(f{tag}_{j})' for j in J)}):")
+        a("            raise ValueError('array must not contain infs or NaNs')")
+        a(f"        b = [{vec(f'f{tag}_{{j}}')}]")
+        a(f"        {names('x')} = " + vec(f"b[p{tag}_{{j}}]"))
+        for i in range(1, n):
+            sub = "".join(f" - a{tag}_{i}_{j} * x_{j}" for j in range(i))
+            a(f"        x_{i} = x_{i}{sub}")
+        for i in range(n - 1, -1, -1):
+            sub = "".join(f" - a{tag}_{i}_{j} * x_{j}" for j in range(i + 1, n))
+            a(f"        x_{i} = (x_{i}{sub}) / a{tag}_{i}_{i}")
+        a(f"        {names('d' + tag)} = " + vec("x_{j}"))
+    a(f"        {names('d1')} = " + vec("dc_{j}.real"))
+    a(f"        {names('d2')} = " + vec("dc_{j}.imag"))
+    a("        ss = 0.0")
+    for row in ("dr", "d1", "d2"):
+        for j in J:
+            a(f"        v = {row}_{j} * q_{j}")
+            a("        ss += v * v")
+    a("        dW_norm = sqrt(ss) / root_size")
+    a("        if dW_norm_old is not None:")
+    a("            rate = dW_norm / dW_norm_old")
+    a("        if rate is not None and (")
+    a("            rate >= 1 or rate ** (NEWTON_MAXITER - k) / (1 - rate) * dW_norm > tol")
+    a("        ):")
+    a("            break")
+    for i, d in ((0, "dr"), (1, "d1"), (2, "d2")):
+        a(f"        {names(f'w{i}')} = " + vec(f"w{i}_{{j}} + {d}_{{j}}"))
+    for i in range(3):
+        a(
+            f"        {names(f'z{i}')} = "
+            + vec(f"T{i}0 * w0_{{j}} + T{i}1 * w1_{{j}} + T{i}2 * w2_{{j}}")
+        )
+    a("        if dW_norm == 0 or (rate is not None and rate / (1 - rate) * dW_norm < tol):")
+    a("            converged = True")
+    a("            break")
+    a("        dW_norm_old = dW_norm")
+    a(
+        f"    return converged, k + 1, [[{vec('z0_{j}')}], [{vec('z1_{j}')}], [{vec('z2_{j}')}]], rate, nfev"
+    )
+    return "\n".join(L) + "\n"
+
+
+_COLLOCATION: dict = {}
+
+
+def _collocation_function(n: int):
+    """The compiled :func:`_collocation_source` for ``n`` states (cached)."""
+    hit = _COLLOCATION.get(n)
+    if hit is None:
+        env = {
+            "MU_REAL": _MU_REAL,
+            "MU_COMPLEX": _MU_COMPLEX,
+            "NEWTON_MAXITER": _NEWTON_MAXITER,
+            "C0": _C[0],
+            "C1": _C[1],
+            "C2": _C[2],
+            "tr0": _TI_REAL[0],
+            "tr1": _TI_REAL[1],
+            "tr2": _TI_REAL[2],
+            "tc0": _TI_COMPLEX[0],
+            "tc1": _TI_COMPLEX[1],
+            "tc2": _TI_COMPLEX[2],
+            "sqrt": math.sqrt,
+            "isfinite": math.isfinite,
+            "cisfinite": cmath.isfinite,
+        }
+        for i in range(3):
+            for k in range(3):
+                env[f"T{i}{k}"] = _T[i][k]
+                env[f"I{i}{k}"] = _TI[i][k]
+        code = compile(_collocation_source(n), f"<SmallRadau collocation, {n} states>", "exec")
+        exec(code, env)  # noqa: S102
+        hit = _COLLOCATION[n] = env["collocation"]
+    return hit
+
+
 class SmallRadau(Radau):
     """scipy's Radau IIA (order 5) algorithm, written out in Python floats for small systems.
 
@@ -202,6 +329,8 @@ class SmallRadau(Radau):
 
     #: one state: the collocation system on scalars (the same operations as the list code)
     _scalar_path = True
+    #: 2 to 8 states: the list code written out for the size (the same operations)
+    _generated_path = True
 
     def __init__(self, fun, t0, y0, t_bound, *, list_fun=None, **kwargs) -> None:
         super().__init__(fun, t0, y0, t_bound, **kwargs)
@@ -301,6 +430,10 @@ class SmallRadau(Radau):
         n = self.n
         if n == 1 and self._scalar_path:
             return self._collocation1(t, y, h, Z0, scale, tol, lu_r, lu_c)
+        if n > 1 and self._generated_path and n <= _GENERATED_MAX:
+            out = _collocation_function(n)(self._lf, t, y, h, Z0, scale, tol, lu_r, lu_c)
+            self.nfev += out[4]
+            return out[:4]
         fun = self._lf
         m_r, m_c = _MU_REAL / h, _MU_COMPLEX / h
         (T00, T01, T02), (T10, T11, T12), (T20, T21, T22) = _T
