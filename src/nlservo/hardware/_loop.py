@@ -112,6 +112,7 @@ class StaticCurve:
         # term by term in the same order, hence bit for bit its value) avoids its array setup
         self._breaks = self._spline.x.tolist()
         self._coef = self._spline.c[::-1].T.tolist()  # per interval, lowest power first
+        self._last = len(self._breaks) - 2
 
     def __call__(self, e: float) -> float:
         xr = self.x_range
@@ -120,13 +121,12 @@ class StaticCurve:
         if e < -xr:
             return self._ends[0] + self._ends[2] * (e + xr)
         xs = self._breaks
-        i = min(max(bisect_right(xs, e) - 1, 0), len(xs) - 2)
+        i = min(max(bisect_right(xs, e) - 1, 0), self._last)
         s = e - xs[i]
-        res, z = 0.0, 1.0
-        for c in self._coef[i]:
-            res = res + c * z
-            z *= s
-        return res
+        # the power sum of PPoly for a cubic, term by term: z = 1, s, s s, (s s) s
+        c0, c1, c2, c3 = self._coef[i]
+        s2 = s * s
+        return 0.0 + c0 * 1.0 + c1 * s + c2 * s2 + c3 * (s2 * s)
 
     # element protocol
     def initial(self, e0: float) -> tuple[list[float], int]:
