@@ -222,3 +222,41 @@ def test_small_radau_generated_source_is_the_size_asked():
     src = _collocation_source(3)
     assert "x_2 = (x_2) / ar_2_2" in src and "x_3" not in src
     assert _collocation_function(3) is _collocation_function(3)  # compiled once
+
+
+class _ScipyNumJacRadau(SmallRadau):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._float_num_jac = False  # scipy's num_jac on arrays
+
+
+@pytest.mark.parametrize("y0", [[2.0, 0.0], [-1.0, 3.0]])
+def test_small_radau_float_num_jac_is_scipys_num_jac(y0):
+    # the finite-difference Jacobian in floats: scipy's num_jac bit for bit, hence the same
+    # solution as with scipy's own num_jac
+    kw = dict(rtol=1e-8, atol=1e-9)
+    a = solve_ivp(_van_der_pol, (0.0, 1500.0), y0, method=SmallRadau, **kw)
+    b = solve_ivp(_van_der_pol, (0.0, 1500.0), y0, method=_ScipyNumJacRadau, **kw)
+    assert a.njev == b.njev > 10
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_array_equal(a.y, b.y)
+
+
+def test_small_radau_num_jac_matches_scipy_on_a_refined_column():
+    # a column whose first difference is lost in rounding (f flat in y1 near y1 = 1e8) goes
+    # through num_jac's refinement; J and the step factors equal scipy's
+    from scipy.integrate._ivp.common import num_jac
+
+    def f(t, y):
+        return [y[0] * y[1] * 1e-30 + 1.0, 1e8 + 1e-9 * y[1] - y[0]]
+
+    solver = SmallRadau(f, 0.0, np.array([1.0, 1e8]), 1.0, rtol=1e-6, atol=1e-9)
+    y = [1.0, 1e8]
+    fy = f(0.0, y)
+    got = solver._num_jac(0.0, y, fy)
+    ref, factor = num_jac(
+        lambda t, Y: np.array([f(t, Y[:, k]) for k in range(Y.shape[1])]).T,
+        0.0, np.array(y), np.array(fy), solver.atol, solver.jac_factor,
+    )  # fmt: skip
+    np.testing.assert_array_equal(np.array(got), ref)
+    np.testing.assert_array_equal(np.array(solver._jac_factor_l), factor)

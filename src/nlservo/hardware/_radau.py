@@ -16,6 +16,7 @@ from warnings import warn
 
 import numpy as np
 from scipy.integrate import Radau
+from scipy.integrate._ivp import common as _common
 from scipy.integrate._ivp import radau as _sr
 from scipy.integrate._ivp.radau import RadauDenseOutput
 from scipy.linalg import LinAlgWarning
@@ -82,6 +83,13 @@ _NEWTON_MAXITER = _sr.NEWTON_MAXITER
 _MIN_FACTOR = float(_sr.MIN_FACTOR)
 _MAX_FACTOR = float(_sr.MAX_FACTOR)
 _GENERATED_MAX = 8  # larger systems keep the list code
+_EPS = float(_common.EPS)
+_NUM_JAC_DIFF_REJECT = float(_common.NUM_JAC_DIFF_REJECT)
+_NUM_JAC_DIFF_SMALL = float(_common.NUM_JAC_DIFF_SMALL)
+_NUM_JAC_DIFF_BIG = float(_common.NUM_JAC_DIFF_BIG)
+_NUM_JAC_MIN_FACTOR = float(_common.NUM_JAC_MIN_FACTOR)
+_NUM_JAC_FACTOR_INCREASE = float(_common.NUM_JAC_FACTOR_INCREASE)
+_NUM_JAC_FACTOR_DECREASE = float(_common.NUM_JAC_FACTOR_DECREASE)
 
 
 def _lu_factor(a: list[list]) -> tuple[list[list], list[int]]:
@@ -345,6 +353,9 @@ class SmallRadau(Radau):
                 return single(t, np.array(y)).tolist()
 
         self._lf = list_fun
+        # the finite-difference Jacobian in floats (scipy's num_jac, dense, no sparsity)
+        self._float_num_jac = kwargs.get("jac") is None and kwargs.get("jac_sparsity") is None
+        self._jac_factor_l = None if self.jac_factor is None else self.jac_factor.tolist()
         self._dir = float(self.direction)
         self._atol_l = np.broadcast_to(np.asarray(self.atol, dtype=float), (self.n,)).tolist()
         self._yl = self.y.tolist()
@@ -365,7 +376,63 @@ class SmallRadau(Radau):
         return _lu_factor(a_r), _lu_factor(a_c)
 
     def _jacobian(self, t: float, y: list, f: list) -> None:
-        self._Jl = np.asarray(self.jac(t, np.array(y), np.array(f)), dtype=float).tolist()
+        if self._float_num_jac:
+            self.njev += 1
+            self._Jl = self._num_jac(t, y, f)
+        else:
+            self._Jl = np.asarray(self.jac(t, np.array(y), np.array(f)), dtype=float).tolist()
+
+    def _num_jac(self, t: float, y: list, f: list) -> list[list[float]]:
+        """scipy's ``num_jac`` (dense) in floats: the same element-wise operations, hence the
+        same Jacobian and step factors for the same right-hand side values."""
+        n, fun = self.n, self._lf
+        factor = self._jac_factor_l
+        if factor is None:
+            factor = [_EPS**0.5] * n
+        else:
+            factor = list(factor)
+        th = self._atol_l
+        y_scale = [
+            (1.0 if fi >= 0 else -1.0) * max(a, abs(yi)) for fi, a, yi in zip(f, th, y, strict=True)
+        ]
+        h = [(yi + fa * ys) - yi for yi, fa, ys in zip(y, factor, y_scale, strict=True)]
+        for i in range(n):
+            while h[i] == 0:
+                factor[i] *= 10
+                h[i] = (y[i] + factor[i] * y_scale[i]) - y[i]
+
+        def column(j: int, hj: float):
+            # f(y + hj e_j) - f, the index of its largest |entry|, that entry and its scale
+            fn = fun(t, [yi + (hj if i == j else 0.0) for i, yi in enumerate(y)])
+            d = [a - b for a, b in zip(fn, f, strict=True)]
+            mags = [abs(v) for v in d]
+            k = mags.index(max(mags))
+            return d, mags[k], max(abs(f[k]), abs(fn[k]))
+
+        cols = [column(j, h[j]) for j in range(n)]
+        for j in range(n):
+            d, max_diff, scale = cols[j]
+            if max_diff < _NUM_JAC_DIFF_REJECT * scale:
+                new_factor = _NUM_JAC_FACTOR_INCREASE * factor[j]
+                h_new = (y[j] + new_factor * y_scale[j]) - y[j]
+                d2, max_diff2, scale2 = column(j, h_new)
+                if max_diff * scale2 < max_diff2 * scale:
+                    factor[j] = new_factor
+                    h[j] = h_new
+                    cols[j] = (d2, max_diff2, scale2)
+        J = [[0.0] * n for _ in range(n)]
+        for j in range(n):
+            d, max_diff, scale = cols[j]
+            hj = h[j]
+            for i in range(n):
+                J[i][j] = d[i] / hj
+            if max_diff < _NUM_JAC_DIFF_SMALL * scale:
+                factor[j] *= _NUM_JAC_FACTOR_INCREASE
+            if max_diff > _NUM_JAC_DIFF_BIG * scale:
+                factor[j] *= _NUM_JAC_FACTOR_DECREASE
+            factor[j] = max(factor[j], _NUM_JAC_MIN_FACTOR)
+        self._jac_factor_l = factor
+        return J
 
     def _collocation1(self, t, y, h, Z0, scale, tol, lu_r, lu_c):
         # _collocation for one state: the same operations on scalars (a 1 x 1 LU is its
