@@ -344,3 +344,63 @@ def test_bad_input_raises():
         dead_zone_mode_boundaries(G_NMP, Relay(1.0, hysteresis=0.1))
     with pytest.raises(ValueError, match="strictly proper"):
         oscillation(control.tf([1.0, 0.0], [1.0, 1.0]), Relay(1.0, hysteresis=0.1))
+
+
+# --------------------------------------------------------------------------------------------
+# fast paths: the same arithmetic as the straightforward code, bit for bit
+def _expm_reference(X):
+    """The plain degree-18 Horner scaling and squaring that ``expm_batch`` implements."""
+    X = np.asarray(X, dtype=float)
+    if X.ndim == 2:
+        return _expm_reference(X[None])[0]
+    norm = float(np.max(np.abs(X).sum(axis=-2)))
+    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    Y = X / (2.0**s)
+    eye = np.eye(X.shape[-1])
+    E = np.broadcast_to(eye, X.shape).copy()
+    for k in range(18, 0, -1):
+        E = eye + (Y @ E) / k
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def test_expm_batch_is_the_plain_horner_bit_for_bit():
+    import scipy.linalg
+
+    from nlservo._lti import expm_batch
+
+    rng = np.random.default_rng(3)
+    for _ in range(400):
+        N, m = int(rng.integers(1, 5)), int(rng.integers(1, 9))
+        X = rng.standard_normal((N, m, m)) * 10 ** rng.uniform(-3, 2)
+        for Z in (X, X[0], X.transpose(0, 2, 1), X[0].T):
+            assert np.array_equal(expm_batch(Z), _expm_reference(Z))
+    X = rng.standard_normal((3, 4, 4))
+    ref = np.array([scipy.linalg.expm(x) for x in X])
+    assert np.max(np.abs(expm_batch(X) - ref)) <= 1e-13 * np.max(np.abs(ref))
+    assert expm_batch(np.zeros((0, 3, 3))).shape == (0, 3, 3)
+
+
+def test_lazy_jacobian_residual_matches_the_eager_one():
+    from nlservo._lti import as_state_space
+    from nlservo._oscillation import _Cycle
+
+    cyc = _Cycle(
+        as_state_space(G_NMP), Relay(1.0, deadzone=0.2), 0.1, ["plus", "off", "minus", "off"]
+    )
+    z = np.array([0.1, 0.2, 1.0, 1.2, 0.9, 1.1])
+    F, jac = cyc._residual_lazy(z)
+    xs, Phis, fs = cyc.propagate(z[:2], z[2:])
+    C, n, m = cyc.ss.C, 2, 4
+    F_ref = np.r_[xs[m] - z[:n], [0.1 - C @ xs[k + 1] - cyc.thr[k] for k in range(m)]]
+    assert np.array_equal(F, F_ref)
+    # the Jacobian against central differences of F
+    J = jac()
+    h = 1e-6
+    Jd = np.column_stack([
+        (cyc._residual_lazy(z + h * e)[0] - cyc._residual_lazy(z - h * e)[0]) / (2 * h)
+        for e in np.eye(z.size)
+    ])  # fmt: skip
+    assert np.allclose(J, Jd, rtol=1e-6, atol=1e-8)
+    assert np.array_equal(cyc.residual(z)[1], J)

@@ -32,22 +32,42 @@ def expm_batch(X: np.ndarray) -> np.ndarray:
     1-norm of at most 1/2, where the truncation error is below 1e-22; vectorised over the
     stack, so a dense output grid costs a few batched products instead of one
     ``scipy.linalg.expm`` call per point. Checked against ``scipy.linalg.expm`` in the tests.
+
+    The scaling is common to the stack (from its largest 1-norm). A single matrix (2-d input
+    or a stack of one) is multiplied with ``np.dot`` on 2-d arrays, which calls the same BLAS
+    product as ``np.matmul`` on the stack (the same result, bit for bit) at a third of its
+    call overhead; the Horner steps work in place. The first step, ``I + (Y @ I) / 18``, is
+    ``I + Y / 18`` exactly.
     """
     X = np.asarray(X, dtype=float)
-    if X.ndim == 2:
-        return expm_batch(X[None])[0]
-    m = X.shape[-1]
+    single = X.ndim == 2
+    if single:
+        X = X[None]
     if X.shape[0] == 0:
         return np.zeros_like(X)
     norm = float(np.max(np.abs(X).sum(axis=-2)))
     s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
     Y = X / (2.0**s)
-    eye = np.eye(m)
-    E = np.broadcast_to(eye, X.shape).copy()
-    for k in range(18, 0, -1):
-        E = eye + (Y @ E) / k
+    if X.shape[0] == 1:
+        E = _taylor_squared(Y[0], s, np.dot)
+        return E if single else E[None]
+    return _taylor_squared(Y, s, np.matmul)
+
+
+def _taylor_squared(Y: np.ndarray, s: int, product) -> np.ndarray:
+    """``T18(Y)^(2^s)``: the Horner steps of :func:`expm_batch`, in place."""
+    eye = np.eye(Y.shape[-1])
+    E = np.divide(Y, 18.0, out=np.empty(Y.shape))
+    E += eye
+    T = np.empty(Y.shape)
+    for k in range(17, 0, -1):
+        product(Y, E, out=T)
+        T /= k
+        T += eye
+        E, T = T, E
     for _ in range(s):
-        E = E @ E
+        product(E, E, out=T)
+        E, T = T, E
     return E
 
 

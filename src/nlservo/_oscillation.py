@@ -379,7 +379,9 @@ class _Cycle:
             self.dirn.append(trs[0].direction)
 
     # propagation -----------------------------------------------------------------------------
-    def propagate(self, x0: np.ndarray, taus: np.ndarray):
+    def _states(self, x0: np.ndarray, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Plant states at the switchings (``xs[0] = x0``) and the segments' transition
+        matrices, from one batched exponential of the augmented segment matrices."""
         n, m = self.n, self.m
         E = expm_batch(np.stack([self.aug[k] * taus[k] for k in range(m)]))
         xs = np.empty((m + 1, n))
@@ -387,8 +389,15 @@ class _Cycle:
         Phis = E[:, :n, :n]
         for k in range(m):
             xs[k + 1] = Phis[k] @ xs[k] + E[k, :n, n]
-        fs = np.array([self.M[k] @ xs[k + 1] + self.b[k] for k in range(m)])
-        return xs, Phis, fs
+        return xs, Phis
+
+    def _rates(self, xs: np.ndarray) -> np.ndarray:
+        """``x'`` at the end of each segment (just before its switching)."""
+        return np.array([self.M[k] @ xs[k + 1] + self.b[k] for k in range(self.m)])
+
+    def propagate(self, x0: np.ndarray, taus: np.ndarray):
+        xs, Phis = self._states(x0, taus)
+        return xs, Phis, self._rates(xs)
 
     def periodic_guess(self, taus: np.ndarray) -> np.ndarray:
         n, m = self.n, self.m
@@ -401,30 +410,46 @@ class _Cycle:
         return sol
 
     def residual(self, z: np.ndarray, r: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        F, jac = self._residual_lazy(z, r)
+        return F, jac()
+
+    def _residual_lazy(self, z: np.ndarray, r: float | None = None):
+        """The shooting residual ``F`` and a function computing its Jacobian on demand (the
+        Newton line search needs ``J`` only at the points it accepts)."""
         n, m = self.n, self.m
         r = self.r if r is None else r
         x0, taus = z[:n], z[n : n + m]
-        xs, Phis, fs = self.propagate(x0, taus)
+        xs, Phis = self._states(x0, taus)
         F = np.empty(n + m)
-        J = np.zeros((n + m, n + m))
-        Jx = np.eye(n)
-        Jt = np.zeros((n, m))
         C = self.ss.C
         for k in range(m):
-            Jx = Phis[k] @ Jx
-            Jt = Phis[k] @ Jt
-            Jt[:, k] += fs[k]
             F[n + k] = r - C @ xs[k + 1] - self.thr[k]
-            J[n + k, :n] = -C @ Jx
-            J[n + k, n:] = -C @ Jt
         F[:n] = xs[m] - x0
-        J[:n, :n] = Jx - np.eye(n)
-        J[:n, n:] = Jt
-        return F, J
+
+        def jac() -> np.ndarray:
+            fs = self._rates(xs)
+            J = np.zeros((n + m, n + m))
+            Jx = np.eye(n)
+            Jt = np.zeros((n, m))
+            for k in range(m):
+                Jx = Phis[k] @ Jx
+                Jt = Phis[k] @ Jt
+                Jt[:, k] += fs[k]
+                J[n + k, :n] = -C @ Jx
+                J[n + k, n:] = -C @ Jt
+            J[:n, :n] = Jx - np.eye(n)
+            J[:n, n:] = Jt
+            return J
+
+        return F, jac
 
     def _newton(self, fun, z: np.ndarray, maxiter: int = 60) -> np.ndarray:
+        """Damped Newton iteration; ``fun(z)`` returns ``(F, jac)`` with ``jac()`` the
+        Jacobian at ``z``, evaluated only for accepted points (a rejected trial point of the
+        line search needs only ``F``)."""
         n, m = self.n, self.m
-        F, J = fun(z)
+        F, jac = fun(z)
+        J = jac()
         scale = 1.0 + float(np.max(np.abs(z)))
         for _ in range(maxiter):
             nf = float(np.linalg.norm(F))
@@ -444,15 +469,20 @@ class _Cycle:
                 zt = z + t * step
                 try:
                     with np.errstate(all="ignore"):
-                        Ft, Jt = fun(zt)
+                        Ft, jac_t = fun(zt)
                 except (OverflowError, np.linalg.LinAlgError):
                     t *= 0.5
                     continue
-                if not np.all(np.isfinite(Ft)) or not np.all(np.isfinite(Jt)):
+                if not np.all(np.isfinite(Ft)):
                     t *= 0.5
                     continue
                 nt = float(np.linalg.norm(Ft))
                 if nt < (1 - 1e-4 * t) * nf or nt < 1e-13 * scale:
+                    with np.errstate(all="ignore"):
+                        Jt = jac_t()
+                    if not np.all(np.isfinite(Jt)):
+                        t *= 0.5
+                        continue
                     z, F, J = zt, Ft, Jt
                     accepted = True
                     break
@@ -470,7 +500,7 @@ class _Cycle:
     def solve(self, x0: np.ndarray, taus: np.ndarray, maxiter: int = 60) -> tuple[np.ndarray, ...]:
         """Exact cycle at this r: unknowns the state at switching 0 and the intervals."""
         z = np.concatenate([np.asarray(x0, float), np.asarray(taus, float)])
-        z = self._newton(self.residual, z, maxiter)
+        z = self._newton(self._residual_lazy, z, maxiter)
         return z[: self.n], z[self.n :]
 
     def solve_free_r(
@@ -484,14 +514,18 @@ class _Cycle:
         n, m = self.n, self.m
 
         def fun(z):
-            F0, J0 = self.residual(z[:-1], r=float(z[-1]))
+            F0, jac0 = self._residual_lazy(z[:-1], r=float(z[-1]))
             F = np.append(F0, z[n + j] - frac * np.sum(z[n : n + m]))
-            J = np.zeros((n + m + 1, n + m + 1))
-            J[: n + m, : n + m] = J0
-            J[n : n + m, -1] = 1.0  # d(switching residual)/dr
-            J[-1, n : n + m] = -frac
-            J[-1, n + j] += 1.0
-            return F, J
+
+            def jac():
+                J = np.zeros((n + m + 1, n + m + 1))
+                J[: n + m, : n + m] = jac0()
+                J[n : n + m, -1] = 1.0  # d(switching residual)/dr
+                J[-1, n : n + m] = -frac
+                J[-1, n + j] += 1.0
+                return J
+
+            return F, jac
 
         z = np.concatenate([np.asarray(x0, float), np.asarray(taus, float), [float(r0)]])
         z = self._newton(fun, z)
