@@ -404,3 +404,44 @@ def test_lazy_jacobian_residual_matches_the_eager_one():
     ])  # fmt: skip
     assert np.allclose(J, Jd, rtol=1e-6, atol=1e-8)
     assert np.array_equal(cyc.residual(z)[1], J)
+
+
+def test_expm_groups_is_expm_batch_per_stack():
+    from nlservo._lti import expm_batch
+    from nlservo._periodic import expm_groups
+
+    rng = np.random.default_rng(4)
+    for _ in range(60):
+        p = int(rng.integers(1, 8))
+        Xs = [rng.standard_normal((int(rng.integers(0, 5)), p, p)) * 10 ** rng.uniform(-3, 1.5)
+              for _ in range(int(rng.integers(1, 6)))]  # fmt: skip
+        Xs[0] = np.concatenate([Xs[0], rng.standard_normal((1, p, p))])
+        for X, E in zip(Xs, expm_groups(Xs), strict=True):
+            assert np.array_equal(E, expm_batch(X) if len(X) else np.zeros((0, p, p)))
+    bad = np.full((1, 2, 2), np.inf)
+    assert expm_groups([np.eye(2)[None], bad])[1] is None
+
+
+def test_batched_line_search_gives_the_one_by_one_iterates():
+    """The Newton line search evaluates its trial points in one batch: same cycle, bit for bit,
+    as evaluating them one at a time, through a fold of the continuation in r (where the
+    line search fails often)."""
+    from nlservo._lti import as_state_space
+    from nlservo._oscillation import _Cycle, _locus_dead_zone_normal
+
+    ss = as_state_space(G_NMP)
+    el = Relay(1.0, deadzone=0.2)
+    fast = _locus_dead_zone_normal(ss, el, 0.3, 1.0)
+    orig = _Cycle._newton
+
+    def one_by_one(self, fun, z, maxiter=60, fun_many=None):
+        return orig(self, fun, z, maxiter, None)
+
+    try:
+        _Cycle._newton = one_by_one
+        slow = _locus_dead_zone_normal(ss, el, 0.3, 1.0)
+    finally:
+        _Cycle._newton = orig
+    assert len(fast) == len(slow) == 1
+    assert fast[0].frequency == slow[0].frequency
+    assert np.array_equal(fast[0].states, slow[0].states)

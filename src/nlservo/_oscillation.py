@@ -40,6 +40,7 @@ from ._backlash import Backlash
 from ._elements import Element, Relay, Saturation
 from ._locus import (
     LocusKernels,
+    _saturation_expm,
     critical_function,
     first_root,
     four_switching_locus,
@@ -48,7 +49,7 @@ from ._locus import (
     two_switching_locus,
 )
 from ._lti import StateSpaceData, as_state_space, expm_batch
-from ._periodic import periodic_ac_response
+from ._periodic import expm_groups, periodic_ac_response
 from ._piecewise import Hysteresis, PiecewiseLinear
 from ._types import Plant
 from ._validate import finite, positive
@@ -417,9 +418,32 @@ class _Cycle:
         """The shooting residual ``F`` and a function computing its Jacobian on demand (the
         Newton line search needs ``J`` only at the points it accepts)."""
         n, m = self.n, self.m
-        r = self.r if r is None else r
         x0, taus = z[:n], z[n : n + m]
         xs, Phis = self._states(x0, taus)
+        return self._residual_from(z, xs, Phis, self.r if r is None else r)
+
+    def _residual_lazy_many(self, Z: np.ndarray, rs: np.ndarray | None = None) -> list:
+        """:meth:`_residual_lazy` at each row of ``Z`` (the same values, bit for bit), with
+        one batched exponential for all rows; None for a row where it would raise."""
+        n, m = self.n, self.m
+        aug = np.stack(self.aug)
+        X = np.stack([np.stack([aug[k] * Z[i, n + k] for k in range(m)]) for i in range(len(Z))])
+        out = []
+        for i, E in enumerate(expm_groups(list(X))):
+            if E is None:
+                out.append(None)
+                continue
+            xs = np.empty((m + 1, n))
+            xs[0] = Z[i, :n]
+            Phis = E[:, :n, :n]
+            for k in range(m):
+                xs[k + 1] = Phis[k] @ xs[k] + E[k, :n, n]
+            out.append(self._residual_from(Z[i], xs, Phis, self.r if rs is None else rs[i]))
+        return out
+
+    def _residual_from(self, z: np.ndarray, xs: np.ndarray, Phis: np.ndarray, r: float):
+        n, m = self.n, self.m
+        x0 = z[:n]
         F = np.empty(n + m)
         C = self.ss.C
         for k in range(m):
@@ -443,10 +467,13 @@ class _Cycle:
 
         return F, jac
 
-    def _newton(self, fun, z: np.ndarray, maxiter: int = 60) -> np.ndarray:
+    def _newton(self, fun, z: np.ndarray, maxiter: int = 60, fun_many=None) -> np.ndarray:
         """Damped Newton iteration; ``fun(z)`` returns ``(F, jac)`` with ``jac()`` the
         Jacobian at ``z``, evaluated only for accepted points (a rejected trial point of the
-        line search needs only ``F``)."""
+        line search needs only ``F``). The line search tries ``t = t0, t0/2, ...`` (30 points)
+        and takes the first that reduces ``|F|``; when the full step fails, ``fun_many``
+        (rows of trial points -> list of ``fun`` results, None where ``fun`` would raise)
+        evaluates the others at once. The iterates are those of the one-by-one search."""
         n, m = self.n, self.m
         F, jac = fun(z)
         J = jac()
@@ -465,28 +492,36 @@ class _Cycle:
             if np.any(neg):  # keep the durations positive
                 t = min(1.0, 0.9 * float(np.min(-z[n : n + m][neg] / dt[neg])))
             accepted = False
+            trials = []
             for _ in range(30):
-                zt = z + t * step
-                try:
-                    with np.errstate(all="ignore"):
-                        Ft, jac_t = fun(zt)
-                except (OverflowError, np.linalg.LinAlgError):
-                    t *= 0.5
+                trials.append((t, z + t * step))
+                t *= 0.5
+            for i, (t, zt) in enumerate(trials):
+                if i == 0 or fun_many is None:
+                    try:
+                        with np.errstate(all="ignore"):
+                            res = fun(zt)
+                    except (OverflowError, np.linalg.LinAlgError):
+                        res = None
+                else:
+                    if i == 1:  # the full step failed: the other trial points in one batch
+                        with np.errstate(all="ignore"):
+                            batch = fun_many(np.array([zz for _, zz in trials[1:]]))
+                    res = batch[i - 1]
+                if res is None:
                     continue
+                Ft, jac_t = res
                 if not np.all(np.isfinite(Ft)):
-                    t *= 0.5
                     continue
                 nt = float(np.linalg.norm(Ft))
                 if nt < (1 - 1e-4 * t) * nf or nt < 1e-13 * scale:
                     with np.errstate(all="ignore"):
                         Jt = jac_t()
                     if not np.all(np.isfinite(Jt)):
-                        t *= 0.5
                         continue
                     z, F, J = zt, Ft, Jt
                     accepted = True
                     break
-                t *= 0.5
             if not accepted:
                 raise RuntimeError("Newton iteration on the switching conditions stalled")
         else:
@@ -500,7 +535,7 @@ class _Cycle:
     def solve(self, x0: np.ndarray, taus: np.ndarray, maxiter: int = 60) -> tuple[np.ndarray, ...]:
         """Exact cycle at this r: unknowns the state at switching 0 and the intervals."""
         z = np.concatenate([np.asarray(x0, float), np.asarray(taus, float)])
-        z = self._newton(self._residual_lazy, z, maxiter)
+        z = self._newton(self._residual_lazy, z, maxiter, self._residual_lazy_many)
         return z[: self.n], z[self.n :]
 
     def solve_free_r(
@@ -514,7 +549,9 @@ class _Cycle:
         n, m = self.n, self.m
 
         def fun(z):
-            F0, jac0 = self._residual_lazy(z[:-1], r=float(z[-1]))
+            return extend(z, *self._residual_lazy(z[:-1], r=float(z[-1])))
+
+        def extend(z, F0, jac0):
             F = np.append(F0, z[n + j] - frac * np.sum(z[n : n + m]))
 
             def jac():
@@ -527,8 +564,16 @@ class _Cycle:
 
             return F, jac
 
+        def fun_many(Z):
+            out = []
+            for z, res in zip(
+                Z, self._residual_lazy_many(Z[:, :-1], [float(v) for v in Z[:, -1]]), strict=True
+            ):
+                out.append(None if res is None else extend(z, *res))
+            return out
+
         z = np.concatenate([np.asarray(x0, float), np.asarray(taus, float), [float(r0)]])
-        z = self._newton(fun, z)
+        z = self._newton(fun, z, fun_many=fun_many)
         self.r = float(z[-1])
         return z[:n], z[n : n + m], float(z[-1])
 
@@ -1032,17 +1077,24 @@ def _sat_locus(ss, element: Saturation, r: float, T: float) -> list[Oscillation]
         )
     sys = control.ss(ss.A, ss.B.reshape(-1, 1), ss.C.reshape(1, -1), 0.0)
     lam = np.geomspace(1e-2, 1e2, 160) / T
+    sys_ss = as_state_space(sys)
+
+    def locus(x, bv: float) -> np.ndarray:
+        # modified_frequency_response(sys, x, bv, waveform="saturation"), the same arithmetic
+        # without re-validating the arguments (x > 0 and 0 < bv < pi/2 by construction here)
+        lam_b, beta_b = np.broadcast_arrays(np.asarray(x, float), np.asarray(bv, float))
+        return _saturation_expm(sys_ss, lam_b.astype(float), beta_b.astype(float))
 
     def im_root(bv: float, lo: float | None = None, hi: float | None = None) -> float | None:
         def g(x):
-            return modified_frequency_response(sys, x, bv, waveform="saturation").imag
+            return locus(x, bv).imag
 
         if lo is None:
             return first_root(g, lam[0], lam[-1], num=lam.size)
         return first_root(g, lo, hi, num=6)
 
     def resid(lv: float, bv: float) -> float:
-        A = modified_frequency_response(sys, lv, bv, waveform="saturation")
+        A = locus(lv, bv)
         return float(A.real - critical_function(element, bv).real)
 
     betas = np.linspace(0.005, 0.5 * math.pi - 0.01, 16)

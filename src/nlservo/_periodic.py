@@ -16,15 +16,78 @@ evaluated through matrix exponentials instead of term by term.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ._lti import StateSpaceData, expm_batch
 
-__all__ = ["InputSegment", "periodic_ac_response"]
+__all__ = ["InputSegment", "expm_groups", "periodic_ac_response"]
 
 _TWO_PI = 2.0 * np.pi
+
+
+def expm_groups(Xs: list[np.ndarray]) -> list[np.ndarray | None]:
+    """``[expm_batch(X) for X in Xs]`` in one batched evaluation, bit for bit.
+
+    Each stack ``X`` (shape (N_g, p, p), all with the same p) keeps its own scaling (from its
+    largest 1-norm, as :func:`nlservo._lti.expm_batch` chooses it), the Horner products act
+    matrix by matrix (a stacked product gives each matrix the result of its own product) and
+    each stack is squared its own number of times. Many small exponentials then cost the
+    call overhead of one. A stack on which ``expm_batch`` raises (a norm that is not finite
+    or too large to scale) gives None.
+
+    Parameters
+    ----------
+    Xs : list of ndarray, each of shape (N_g, p, p)
+
+    Returns
+    -------
+    list of ndarray or None
+    """
+    sizes = [int(np.shape(X)[0]) for X in Xs]
+    p = int(np.shape(Xs[0])[-1])
+    divs, reps, ok = [], [], []
+    for X, size in zip(Xs, sizes, strict=True):
+        if size == 0:
+            divs.append(1.0)
+            reps.append(0)
+            ok.append(True)
+            continue
+        norm = float(np.max(np.abs(X).sum(axis=-2)))
+        try:  # the scaling of expm_batch, and where it raises
+            s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+            div = 2.0**s
+        except (OverflowError, ValueError):
+            s, div = 0, 1.0
+            ok.append(False)
+        else:
+            ok.append(True)
+        divs.append(div)
+        reps.append(s)
+    X = np.concatenate([np.asarray(X, dtype=float).reshape(-1, p, p) for X in Xs])
+    div_rows = np.repeat(np.array(divs), sizes)
+    s_rows = np.repeat(np.array(reps, dtype=int), sizes)
+    Y = X / div_rows[:, None, None]
+    eye = np.eye(p)
+    E = Y / 18.0
+    E += eye
+    T = np.empty(E.shape)
+    for k in range(17, 0, -1):
+        np.matmul(Y, E, out=T)
+        T /= k
+        T += eye
+        E, T = T, E
+    for j in range(int(s_rows.max(initial=0))):
+        sel = np.nonzero(s_rows > j)[0]
+        E[sel] = E[sel] @ E[sel]
+    out: list[np.ndarray | None] = []
+    start = 0
+    for size, good in zip(sizes, ok, strict=True):
+        out.append(E[start : start + size] if good else None)
+        start += size
+    return out
 
 
 @dataclass(frozen=True)
@@ -108,7 +171,9 @@ def periodic_ac_response(
         raise ValueError("segments must be contiguous and cover exactly one period (2 pi)")
     Ws = [_segment_matrix(ss, omega, s) for s in segments]
     # chain over the segments: augmented state at every segment start, for a unit basis
-    Es = [expm_batch(W * (s.stop - s.start)) for W, s in zip(Ws, segments, strict=True)]
+    Es = expm_groups([W * (s.stop - s.start) for W, s in zip(Ws, segments, strict=True)])
+    if any(Ek is None for Ek in Es):  # the error expm_batch raises
+        Es = [expm_batch(W * (s.stop - s.start)) for W, s in zip(Ws, segments, strict=True)]
     Phi = np.broadcast_to(np.eye(m), (M, m, m)).copy()
     starts_maps = []
     for Ek in Es:
@@ -146,6 +211,10 @@ def periodic_ac_response(
     y = np.empty((M, E))
     dy = np.empty((M, E))
     xs = np.empty((M, E, n))
+    used = [k for k in range(len(segments)) if np.any(seg_idx == k)]
+    Xe = [Ws[k][np.nonzero(seg_idx == k)[0]] * (th[seg_idx == k] - segments[k].start)[:, None, None]
+          for k in used]  # fmt: skip
+    Ee = dict(zip(used, expm_groups(Xe), strict=True)) if used else {}
     for k, seg in enumerate(segments):
         sel = seg_idx == k
         if not np.any(sel):
@@ -153,7 +222,7 @@ def periodic_ac_response(
         rows = np.nonzero(sel)[0]
         zk = (starts_maps[k] @ z0[:, :, None])[:, :, 0]  # state at the segment start
         dth = th[sel] - seg.start
-        Ek = expm_batch(Ws[k][rows] * dth[:, None, None])
+        Ek = Ee[k] if Ee[k] is not None else expm_batch(Ws[k][rows] * dth[:, None, None])
         z = (Ek @ zk[rows][:, :, None])[:, :, 0]
         x = z[:, :n]
         thv, cv, sv = z[:, n], z[:, n + 1], z[:, n + 2]
