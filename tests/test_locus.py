@@ -482,3 +482,24 @@ def test_ito_plant_recognition_and_input_errors():
         modified_frequency_response(G_NMP, 1.0, 1.0, return_bound=True)
     with pytest.raises(ValueError, match="T"):
         modified_frequency_response(G_NMP, 1.0, 1.0, T=0.0)
+
+
+@pytest.mark.parametrize(
+    "waveform, two", [("relay", False), ("relay", True), ("saturation", False)]
+)
+def test_series_on_a_grid_equals_point_by_point(waveform, two):
+    """The series evaluates G(j n w) once per distinct w and the weights once per distinct
+    angle pair: on a lambda x beta grid the result is, bit for bit, that of each point alone."""
+    G = control.tf([-1.0, 1.0], [1.0, 2.0, 1.0])
+    lam = np.geomspace(0.4, 4.0, 4)[:, None]
+    beta = np.linspace(0.2, 1.4, 3)[None, :]
+    args = (beta, 0.6 * beta) if two else (beta,)
+    kw = dict(method="series", nterms=3000, return_bound=True, waveform=waveform)
+    A, bound = modified_frequency_response(G, lam, *args, **kw)
+    for i in range(lam.shape[0]):
+        for j in range(beta.shape[1]):
+            point = [float(lam[i, 0]), float(beta[0, j])] + (
+                [0.6 * float(beta[0, j])] if two else []
+            )
+            a, b = modified_frequency_response(G, *point, **kw)
+            assert a == A[i, j] and b == bound[i, j]

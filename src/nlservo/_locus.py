@@ -414,11 +414,17 @@ def _series(
     re_tot = np.zeros(flat[0].size)
     im_tot = np.zeros(flat[0].size)
     chunk = max(1, min(N, 1_000_000 // max(1, flat[0].size)))
+    # G(j n w) depends on w only: evaluated once per distinct w (a grid of lambda x beta
+    # repeats each w for every beta), then spread over the rows (the same values)
+    w_u, w_inv = np.unique(flat[0], return_inverse=True)
+    # likewise the weights depend on the angles only: once per distinct (beta, beta2)
+    keys = flat[1][:, None] if flat_b2 is None else np.stack([flat[1], flat_b2], axis=1)
+    b_u, b_inv = np.unique(keys, axis=0, return_inverse=True)
+    b_inv = b_inv.reshape(-1)
     for start in range(1, N + 1, chunk):
         n = np.arange(start, min(N, start + chunk - 1) + 1, dtype=float)[None, :]
-        w = flat[0][:, None]
-        G = _freq_response(ss, n * w)
-        b = flat[1][:, None]
+        G = _freq_response(ss, n * w_u[:, None])[w_inv]
+        b = b_u[:, 0:1]
         if waveform == "saturation":
             odd = (n % 2 == 1).astype(float)
             al = 0.5 * _PI - b
@@ -434,13 +440,13 @@ def _series(
             re_w = _ratio_sin(n, 2 * b) / n
             im_w = (np.sin(n * b) / np.sin(b)) ** 2 / n
         else:
-            b2 = flat_b2[:, None]
+            b2 = b_u[:, 1:2]
             sig, d = b + b2, b - b2
             alt = np.where(n % 2 == 0, 1.0, -1.0)
             re_w = _ratio_sin(n, sig) * (np.cos(n * d) - alt) / (n * (1 + np.cos(d)))
             im_w = (np.sin(n * b) - alt * np.sin(n * b2)) ** 2 / (n * (np.sin(b) + np.sin(b2)) ** 2)
-        re_tot += np.sum(G.real * re_w, axis=1)
-        im_tot += np.sum(G.imag * im_w, axis=1)
+        re_tot += np.sum(G.real * re_w[b_inv], axis=1)
+        im_tot += np.sum(G.imag * im_w[b_inv], axis=1)
     w0 = flat[0]
     b = flat[1]
     re_tail_g = 2 * c * a / (w0**2 * N)  # sum_{n>N} 2 c a / (n w)^2

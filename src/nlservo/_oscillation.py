@@ -1701,15 +1701,17 @@ class ModeBoundaries:
         return self.r_normal_end - self.r_limping_start
 
 
-def _family_record(cyc: _Cycle, x0, taus, par: float, fam: dict) -> str:
+def _family_record(cyc: _Cycle, x0, taus, par: float, fam: dict, min_e: float | None = None) -> str:
     reason = cyc.validate(x0, taus)
-    e, _, _ = cyc.waveform(x0, taus, npts=600)
+    if min_e is None:  # else the caller has sampled this cycle's waveform (npts=600) already
+        e, _, _ = cyc.waveform(x0, taus, npts=600)
+        min_e = float(np.min(e))
     mu = cyc.multipliers(x0, taus)
     fam["r"].append(cyc.r)
     fam["frequency"].append(2 * math.pi / float(np.sum(taus)))
     fam["stable"].append(bool(np.max(np.abs(mu)) < 1))
     fam["valid"].append(not reason)
-    fam["min_e"].append(float(np.min(e)))
+    fam["min_e"].append(min_e)
     fam["_par"].append(par)
     return reason
 
@@ -1858,9 +1860,9 @@ def dead_zone_mode_boundaries(
                 e, _, _ = lc.waveform(xb, tb, npts=600)
                 members.append((bv, xb.copy(), tb.copy(), lc.r, float(np.min(e))))
         members.sort(key=lambda mm: mm[0])
-        for bv, xb, tb, rb, _ in members:
+        for bv, xb, tb, rb, min_e in members:
             lc.r = rb
-            _family_record(lc, xb, tb, bv, lfam)
+            _family_record(lc, xb, tb, bv, lfam, min_e)
         g = np.array([mm[4] for mm in members]) + level
         idx = np.nonzero(g[:-1] * g[1:] < 0)[0]
         if idx.size:
