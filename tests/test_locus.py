@@ -503,3 +503,33 @@ def test_series_on_a_grid_equals_point_by_point(waveform, two):
             )
             a, b = modified_frequency_response(G, *point, **kw)
             assert a == A[i, j] and b == bound[i, j]
+
+
+def test_periodic_response_stacked_solve_equals_the_row_by_row_solve(monkeypatch):
+    """The periodic states of all frequencies are solved in one stacked LAPACK call: the same
+    numbers, bit for bit, as the row-by-row solve (forced here by failing the stacked
+    condition number), and one frequency alone agrees to rounding."""
+    from nlservo import _periodic
+    from nlservo._locus import saturation_segments
+    from nlservo._lti import as_state_space
+
+    ss = as_state_space(control.tf([-1.0, 1.0], [1.0, 2.0, 1.0]))
+    segs = saturation_segments(0.6)
+    omega = np.geomspace(0.3, 5.0, 9)
+    th = np.linspace(-0.6, 2 * math.pi - 0.7, 5)
+    fast = _periodic.periodic_ac_response(ss, omega, segs, th)
+    cond = np.linalg.cond
+
+    def row_by_row(a, *args):
+        if np.ndim(a) > 2:
+            raise np.linalg.LinAlgError("force the row-by-row path")
+        return cond(a, *args)
+
+    monkeypatch.setattr(_periodic.np.linalg, "cond", row_by_row)
+    slow = _periodic.periodic_ac_response(ss, omega, segs, th)
+    monkeypatch.undo()
+    for a, b in zip(fast, slow, strict=True):
+        assert np.array_equal(a, b)
+    for i, w in enumerate(omega):
+        y1, _, _ = _periodic.periodic_ac_response(ss, np.array([w]), segs, th)
+        assert np.allclose(y1[0], fast[0][i], rtol=0, atol=1e-13)

@@ -186,7 +186,15 @@ def periodic_ac_response(
     g = Phi[:, :n, :] @ rest
     lhs = np.eye(n)[None] - Pxx
     x0 = np.empty((M, n))
-    for i in range(M):
+    # the well-conditioned rows at once (stacked LAPACK calls: the same result per matrix)
+    try:
+        conds = np.linalg.cond(lhs)
+    except np.linalg.LinAlgError:  # pragma: no cover
+        conds = np.full(M, np.nan)
+    good = conds < 1e10
+    if np.any(good):
+        x0[good] = np.linalg.solve(lhs[good], g[good][:, :, None])[:, :, 0]
+    for i in np.nonzero(~good)[0]:
         try:
             cond = np.linalg.cond(lhs[i])
         except np.linalg.LinAlgError:  # pragma: no cover
