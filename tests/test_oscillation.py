@@ -445,3 +445,29 @@ def test_batched_line_search_gives_the_one_by_one_iterates():
     assert len(fast) == len(slow) == 1
     assert fast[0].frequency == slow[0].frequency
     assert np.array_equal(fast[0].states, slow[0].states)
+
+
+def test_cycle_grids_by_the_affine_flow_agree_with_the_augmented_exponential():
+    """validate() and waveform() sample each segment by AffineFlow.states: the same states as
+    one augmented exponential per grid point, to rounding, and the same verdicts."""
+    from nlservo._lti import as_state_space, expm_batch
+    from nlservo._oscillation import _Cycle, _locus_dead_zone_normal
+
+    ss = as_state_space(G_NMP)
+    el = Relay(1.0, deadzone=0.2)
+    osc = _locus_dead_zone_normal(ss, el, 0.3, 1.0)[0]
+    cyc = _Cycle(ss, el, 0.3, list(osc.branches))
+    taus = np.diff(np.append(osc.switching_times, osc.period))
+    xs, _, _ = cyc.propagate(osc.states[0], taus)
+    for k in range(cyc.m):
+        tt = np.linspace(0.0, taus[k], 600)
+        E = expm_batch(cyc.aug[k][None] * tt[:, None, None])
+        ref = E[:, :2, :2] @ xs[k] + E[:, :2, 2]
+        assert np.max(np.abs(cyc._grid_states(k, xs[k], tt) - ref)) < 1e-14
+    assert cyc.validate(osc.states[0], taus) == ""
+    e, mean, _ = cyc.waveform(osc.states[0], taus, npts=600)
+    assert mean == pytest.approx(cyc.mean_e(osc.states[0], taus), abs=1e-5)
+    # a shifted start is not a motion of this branch sequence: the grid finds it
+    bad = taus.copy()
+    bad[0] *= 1.5
+    assert cyc.validate(osc.states[0], bad) != ""

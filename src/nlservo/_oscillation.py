@@ -48,7 +48,7 @@ from ._locus import (
     saturation_segments,
     two_switching_locus,
 )
-from ._lti import StateSpaceData, as_state_space, expm_batch
+from ._lti import AffineFlow, StateSpaceData, as_state_space, expm_batch
 from ._periodic import expm_groups, periodic_ac_response
 from ._piecewise import Hysteresis, PiecewiseLinear
 from ._types import Plant
@@ -351,6 +351,24 @@ def _none(method: str, note: str) -> Oscillation:
 
 # --------------------------------------------------------------------------------------------
 # exact periodic solutions of the piecewise-affine loop
+_FLOWS: dict = {}  # (M, b) -> AffineFlow: a plant's relay branches recur in every cycle
+
+
+def _segment_flow(M: np.ndarray, b: np.ndarray) -> AffineFlow:
+    """The exact flow of ``x' = M x + b`` for dense grids of states along a segment.
+
+    :meth:`AffineFlow.states` (a Taylor series about anchor points, exact to rounding) gives
+    a grid of states at a fraction of the cost of one augmented exponential per grid point;
+    the two agree to a few units of the last place (tests)."""
+    key = (M.shape, M.tobytes(), b.tobytes())
+    flow = _FLOWS.get(key)
+    if flow is None:
+        if len(_FLOWS) >= 64:
+            _FLOWS.clear()
+        flow = _FLOWS[key] = AffineFlow(M, b)
+    return flow
+
+
 class _Cycle:
     """The loop on a cyclic branch sequence: shooting equations, validation, multipliers."""
 
@@ -391,6 +409,10 @@ class _Cycle:
         for k in range(m):
             xs[k + 1] = Phis[k] @ xs[k] + E[k, :n, n]
         return xs, Phis
+
+    def _grid_states(self, k: int, x0: np.ndarray, tt: np.ndarray) -> np.ndarray:
+        """States on segment ``k`` at the offsets ``tt`` from ``x0`` (a dense grid)."""
+        return _segment_flow(self.M[k], self.b[k]).states(x0, tt)
 
     def _rates(self, xs: np.ndarray) -> np.ndarray:
         """``x'`` at the end of each segment (just before its switching)."""
@@ -591,8 +613,7 @@ class _Cycle:
                     f"switching {k} ({br} -> {self.branches[(k + 1) % self.m]}) is not a crossing"
                 )
             tt = np.linspace(0.0, taus[k], npts)
-            E = expm_batch(self.aug[k][None] * tt[:, None, None])
-            x = E[:, : self.n, : self.n] @ xs[k] + E[:, : self.n, self.n]
+            x = self._grid_states(k, xs[k], tt)
             e = self.r - x @ C
             edot = -(x @ self.M[k].T + self.b[k]) @ C
             for tr in self.element.transitions(br):
@@ -645,8 +666,7 @@ class _Cycle:
         es, means = [], 0.0
         for k in range(self.m):
             tt = np.linspace(0.0, taus[k], npts)
-            E = expm_batch(self.aug[k][None] * tt[:, None, None])
-            x = E[:, : self.n, : self.n] @ xs[k] + E[:, : self.n, self.n]
+            x = self._grid_states(k, xs[k], tt)
             e = self.r - x @ C
             es.append(e)
             means += float(np.trapezoid(e, tt))
