@@ -471,3 +471,16 @@ def test_cycle_grids_by_the_affine_flow_agree_with_the_augmented_exponential():
     bad = taus.copy()
     bad[0] *= 1.5
     assert cyc.validate(osc.states[0], bad) != ""
+
+
+def test_expm_groups_of_one_shape_in_one_array():
+    from nlservo._lti import expm_batch
+    from nlservo._periodic import expm_groups
+
+    rng = np.random.default_rng(6)
+    X = rng.standard_normal((7, 4, 3, 3)) * 10 ** rng.uniform(-2, 1.5, size=(7, 1, 1, 1))
+    X[3, 0, 0, 0] = np.inf
+    out = expm_groups(X)
+    assert out[3] is None
+    for g in (0, 1, 2, 4, 5, 6):
+        assert np.array_equal(out[g], expm_batch(X[g]))

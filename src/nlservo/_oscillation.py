@@ -448,19 +448,21 @@ class _Cycle:
         """:meth:`_residual_lazy` at each row of ``Z`` (the same values, bit for bit), with
         one batched exponential for all rows; None for a row where it would raise."""
         n, m = self.n, self.m
-        aug = np.stack(self.aug)
-        X = np.stack([np.stack([aug[k] * Z[i, n + k] for k in range(m)]) for i in range(len(Z))])
-        out = []
-        for i, E in enumerate(expm_groups(list(X))):
-            if E is None:
-                out.append(None)
-                continue
-            xs = np.empty((m + 1, n))
-            xs[0] = Z[i, :n]
-            Phis = E[:, :n, :n]
-            for k in range(m):
-                xs[k + 1] = Phis[k] @ xs[k] + E[k, :n, n]
-            out.append(self._residual_from(Z[i], xs, Phis, self.r if rs is None else rs[i]))
+        # aug_k * tau_k for every row: the same products as one row at a time
+        X = np.stack(self.aug)[None] * Z[:, n : n + m, None, None]
+        Es = expm_groups(X)
+        good = [i for i, E in enumerate(Es) if E is not None]
+        out: list = [None] * len(Z)
+        if not good:
+            return out
+        E = np.stack([Es[i] for i in good])
+        xs = np.empty((len(good), m + 1, n))
+        xs[:, 0] = Z[good, :n]
+        Phis = E[:, :, :n, :n]
+        for k in range(m):  # stacked matrix-vector products: the same as one by one
+            xs[:, k + 1] = (Phis[:, k] @ xs[:, k, :, None])[:, :, 0] + E[:, k, :n, n]
+        for j, i in enumerate(good):
+            out[i] = self._residual_from(Z[i], xs[j], Phis[j], self.r if rs is None else rs[i])
         return out
 
     def _residual_from(self, z: np.ndarray, xs: np.ndarray, Phis: np.ndarray, r: float):

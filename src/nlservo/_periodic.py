@@ -28,7 +28,7 @@ __all__ = ["InputSegment", "expm_groups", "periodic_ac_response"]
 _TWO_PI = 2.0 * np.pi
 
 
-def expm_groups(Xs: list[np.ndarray]) -> list[np.ndarray | None]:
+def expm_groups(Xs: list[np.ndarray] | np.ndarray) -> list[np.ndarray | None]:
     """``[expm_batch(X) for X in Xs]`` in one batched evaluation, bit for bit.
 
     Each stack ``X`` (shape (N_g, p, p), all with the same p) keeps its own scaling (from its
@@ -40,22 +40,29 @@ def expm_groups(Xs: list[np.ndarray]) -> list[np.ndarray | None]:
 
     Parameters
     ----------
-    Xs : list of ndarray, each of shape (N_g, p, p)
+    Xs : list of ndarray, each of shape (N_g, p, p), or one array of shape (G, N, p, p)
 
     Returns
     -------
     list of ndarray or None
     """
+    if isinstance(Xs, np.ndarray) and Xs.ndim == 4 and Xs.shape[1] > 0:
+        # stacks of one shape (G, N, p, p): their norms at once (the same column sums, each
+        # over p entries in order, and the same maxima)
+        norms = np.abs(Xs).sum(axis=-2).max(axis=(1, 2)).tolist()
+    else:
+        norms = [None] * len(Xs)
     sizes = [int(np.shape(X)[0]) for X in Xs]
     p = int(np.shape(Xs[0])[-1])
     divs, reps, ok = [], [], []
-    for X, size in zip(Xs, sizes, strict=True):
+    for X, size, norm in zip(Xs, sizes, norms, strict=True):
         if size == 0:
             divs.append(1.0)
             reps.append(0)
             ok.append(True)
             continue
-        norm = float(np.max(np.abs(X).sum(axis=-2)))
+        if norm is None:
+            norm = float(np.max(np.abs(X).sum(axis=-2)))
         try:  # the scaling of expm_batch, and where it raises
             s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
             div = 2.0**s
@@ -66,7 +73,10 @@ def expm_groups(Xs: list[np.ndarray]) -> list[np.ndarray | None]:
             ok.append(True)
         divs.append(div)
         reps.append(s)
-    X = np.concatenate([np.asarray(X, dtype=float).reshape(-1, p, p) for X in Xs])
+    if isinstance(Xs, np.ndarray):
+        X = np.asarray(Xs, dtype=float).reshape(-1, p, p)
+    else:
+        X = np.concatenate([np.asarray(X, dtype=float).reshape(-1, p, p) for X in Xs])
     div_rows = np.repeat(np.array(divs), sizes)
     s_rows = np.repeat(np.array(reps, dtype=int), sizes)
     Y = X / div_rows[:, None, None]
