@@ -480,7 +480,8 @@ def test_expm_groups_of_one_shape_in_one_array():
     rng = np.random.default_rng(6)
     X = rng.standard_normal((7, 4, 3, 3)) * 10 ** rng.uniform(-2, 1.5, size=(7, 1, 1, 1))
     X[3, 0, 0, 0] = np.inf
-    out = expm_groups(X)
+    with np.errstate(all="ignore"):
+        out = expm_groups(X)
     assert out[3] is None
     for g in (0, 1, 2, 4, 5, 6):
         assert np.array_equal(out[g], expm_batch(X[g]))
