@@ -180,10 +180,20 @@ def periodic_ac_response(
     if abs(stops[-1] - th0 - _TWO_PI) > 1e-9 or np.any(np.abs(starts[1:] - stops[:-1]) > 1e-12):
         raise ValueError("segments must be contiguous and cover exactly one period (2 pi)")
     Ws = [_segment_matrix(ss, omega, s) for s in segments]
-    # chain over the segments: augmented state at every segment start, for a unit basis
-    Es = expm_groups([W * (s.stop - s.start) for W, s in zip(Ws, segments, strict=True)])
+    th = theta_eval
+    seg_idx = np.clip(np.searchsorted(starts, th, side="right") - 1, 0, len(segments) - 1)
+    y = np.empty((M, E))
+    dy = np.empty((M, E))
+    xs = np.empty((M, E, n))
+    used = [k for k in range(len(segments)) if np.any(seg_idx == k)]
+    Xe = [Ws[k][np.nonzero(seg_idx == k)[0]] * (th[seg_idx == k] - segments[k].start)[:, None, None]
+          for k in used]  # fmt: skip
+    # the segment maps and the evaluation points' maps: one batched exponential
+    Es_all = expm_groups([W * (s.stop - s.start) for W, s in zip(Ws, segments, strict=True)] + Xe)
+    Es, Ee = Es_all[: len(segments)], dict(zip(used, Es_all[len(segments) :], strict=True))
     if any(Ek is None for Ek in Es):  # the error expm_batch raises
         Es = [expm_batch(W * (s.stop - s.start)) for W, s in zip(Ws, segments, strict=True)]
+    # chain over the segments: augmented state at every segment start, for a unit basis
     Phi = np.broadcast_to(np.eye(m), (M, m, m)).copy()
     starts_maps = []
     for Ek in Es:
@@ -224,15 +234,6 @@ def periodic_ac_response(
     q_end = (Phi @ z0[:, :, None])[:, n + 4, 0]
     ybar = q_end / _TWO_PI
     # evaluate: locate the segment of each angle and propagate from its start
-    th = theta_eval
-    seg_idx = np.clip(np.searchsorted(starts, th, side="right") - 1, 0, len(segments) - 1)
-    y = np.empty((M, E))
-    dy = np.empty((M, E))
-    xs = np.empty((M, E, n))
-    used = [k for k in range(len(segments)) if np.any(seg_idx == k)]
-    Xe = [Ws[k][np.nonzero(seg_idx == k)[0]] * (th[seg_idx == k] - segments[k].start)[:, None, None]
-          for k in used]  # fmt: skip
-    Ee = dict(zip(used, expm_groups(Xe), strict=True)) if used else {}
     for k, seg in enumerate(segments):
         sel = seg_idx == k
         if not np.any(sel):
