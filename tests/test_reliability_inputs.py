@@ -73,10 +73,17 @@ _H_MULTIPLE = 4 * control.tf(*control.pade(5, 4)) / (_S**3 + 2 * _S**2 + 2 * _S 
 )
 def test_describing_function_response_grid_below_hysteresis(ours, theirs):
     amp = np.linspace(0.1, 10, 50)  # starts below the hysteresis (0.5)
+    # The reference needs only its finite intersections: control's own element has N = NaN
+    # below its switching level, so every segment of the grid with such an end gives NaN
+    # candidates only (a NaN guess, which the optimiser cannot move), discarded by finite()
+    # below. Its grid starts at the first amplitude with a finite N: the same finite
+    # intersections, bit for bit, without refining those NaN candidates (seconds of CPU).
+    # Our element gets the whole grid: it is the one under test below the hysteresis.
+    first = int(np.argmax(np.isfinite(control.describing_function(theirs, amp))))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         got = control.describing_function_response(_H_MULTIPLE, ours, amp, refine=True)
-        ref = control.describing_function_response(_H_MULTIPLE, theirs, amp, refine=True)
+        ref = control.describing_function_response(_H_MULTIPLE, theirs, amp[first:], refine=True)
 
     def finite(resp):
         return np.array([p for p in resp.intersections if np.all(np.isfinite(p))])
