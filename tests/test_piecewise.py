@@ -144,6 +144,41 @@ def test_hysteresis_df_against_a_sampled_loop_of_the_element():
     del w
 
 
+@st.composite
+def _hysteresis_and_inputs(draw):
+    """A hysteresis of two drawn characteristics (jumps, kinks), with inputs that land on its
+    edges and switching levels exactly as often as between them."""
+    grid = st.sampled_from([-1.0, -0.6, -0.3, -0.1, 0.0, 0.2, 0.3, 0.5, 0.8])
+
+    def drawn():
+        bps = sorted(draw(st.lists(grid, min_size=1, max_size=5)))
+        bps = [b for i, b in enumerate(bps) if i < 2 or b != bps[i - 2]]  # at most twice
+        vals = draw(st.lists(st.floats(-2, 2), min_size=len(bps), max_size=len(bps)))
+        slopes = draw(st.tuples(st.sampled_from([0.0, 0.5]), st.sampled_from([0.0, 1.5])))
+        return PiecewiseLinear(bps, vals, outer_slopes=slopes)
+
+    lower, upper = drawn(), drawn()
+    fall, rise = sorted(draw(st.lists(grid, min_size=2, max_size=2, unique=True)))
+    el = Hysteresis(
+        lower, upper, rise=rise, fall=fall, initial=draw(st.sampled_from(["lower", "upper"]))
+    )
+    levels = [*lower.breakpoints, *upper.breakpoints, rise, fall]
+    sample = st.one_of(st.sampled_from(levels), st.floats(-1.5, 1.5))
+    e = np.array(draw(st.lists(sample, min_size=1, max_size=60)))
+    code0 = draw(st.integers(0, len(el.branches) - 1))
+    return el, e, code0
+
+
+@settings(max_examples=150, deadline=None)
+@given(case=_hysteresis_and_inputs())
+def test_hysteresis_vectorised_states_equal_the_loop(case):
+    el, e, code0 = case
+    np.testing.assert_array_equal(el._state_sequence(e, code0), el._state_sequence_loop(e, code0))
+    names = list(el.branches)
+    start = names.index(el.initial_branch(float(e[0])))  # from rest, as output() starts
+    np.testing.assert_array_equal(el._state_sequence(e, start), el._state_sequence_loop(e, start))
+
+
 def test_keq_against_quadrature():
     for el in (SAT_DZ, SPRING, GAIN_CHANGE, ASYM):
         for s in (0.05, 0.5, 2.0):

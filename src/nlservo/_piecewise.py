@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._elements import _NAN_DF, Branch, Element, Transition, _amplitude
+from ._elements import _NAN_DF, Branch, Element, Transition, _amplitude, _ffill
 from ._validate import finite, positive
 
 __all__ = ["Hysteresis", "PiecewiseLinear", "traced_describing_function"]
@@ -374,7 +374,55 @@ class Hysteresis(Element):
         return traced_describing_function(self, A)
 
     def _state_sequence(self, e: np.ndarray, code0: int) -> np.ndarray:
-        return self._state_sequence_loop(e, code0)
+        """Branch index after each sample, vectorised (the same states as the loop).
+
+        The side (lower or upper characteristic) switches to upper where ``e > rise`` and to
+        lower where ``e < fall`` and holds in between: a forward fill. On a side, the segment
+        after a sample is the previous one clipped to ``[left, right]``, the numbers of that
+        side's edges below and at most ``e`` (strict crossings): set by ``e`` alone except on an
+        edge exactly, where the previous segment holds. Entering upper (``e > rise``) lands on
+        ``left``, entering lower (``e < fall``) on ``right``: the segments the loop reaches by
+        stepping from the switch's target. A state the loop can get stuck in (a lower segment
+        entirely above ``rise``, an upper one entirely below ``fall``: never entered from
+        rest) falls back to the loop.
+        """
+        e = np.asarray(e, dtype=float)
+        n_low = len(self.lower._segments)
+        lo_edges = np.array([s[1] for s in self.lower._segments[:-1]])
+        up_edges = np.array([s[1] for s in self.upper._segments[:-1]])
+        upper0 = code0 >= n_low
+        k0 = code0 - n_low if upper0 else code0
+        if upper0:
+            lo, hi = self.upper._segments[k0][:2]
+            regular = hi > self.fall
+        else:
+            lo, hi = self.lower._segments[k0][:2]
+            regular = lo < self.rise
+        if not regular or e.size == 0:
+            return self._state_sequence_loop(e, code0)
+        ev = np.full(e.size, np.nan)
+        ev[e < self.fall] = 0.0
+        ev[e > self.rise] = 1.0
+        upper = _ffill(ev, float(upper0)).astype(bool)
+        left = np.where(
+            upper,
+            np.searchsorted(up_edges, e, side="left"),
+            np.searchsorted(lo_edges, e, side="left"),
+        )
+        right = np.where(
+            upper,
+            np.searchsorted(up_edges, e, side="right"),
+            np.searchsorted(lo_edges, e, side="right"),
+        )
+        before = np.concatenate(([upper0], upper[:-1]))
+        entered = upper != before
+        right[entered & upper] = left[entered & upper]
+        left[entered & ~upper] = right[entered & ~upper]
+        k = left  # where left == right the segment is set by the sample alone
+        for i in np.flatnonzero(left != right):  # samples exactly on an edge: rare
+            prev = k0 if i == 0 else k[i - 1]
+            k[i] = min(max(prev, left[i]), right[i])
+        return np.where(upper, k + n_low, k)
 
 
 def _arc(g: float, c: float, A: float, t0: float, t1: float) -> complex:
