@@ -14,7 +14,15 @@ import math
 import numpy as np
 from _timing import best_of  # noqa: E402
 
-from nlservo import EQ30, GaussianSpectrum, HysteresisLimiter, Relay, Saturation
+from nlservo import (
+    EQ30,
+    GaussianSpectrum,
+    Hysteresis,
+    HysteresisLimiter,
+    PiecewiseLinear,
+    Relay,
+    Saturation,
+)
 
 N_VECTOR = 2_000_000
 N_LOOP = 200_000
@@ -28,6 +36,15 @@ def main() -> None:
         ("Saturation(0.5)", Saturation(0.5)),
         ("Relay(1, hysteresis=0.2)", Relay(1.0, hysteresis=0.2)),
         ("Relay(1, 0.1, deadzone=0.3)", Relay(1.0, hysteresis=0.1, deadzone=0.3)),
+        (
+            "Hysteresis (sloped Schmitt)",
+            Hysteresis(
+                PiecewiseLinear([0.0], [-1.0], outer_slopes=(0.2, 0.2)),
+                PiecewiseLinear([0.0], [1.0], outer_slopes=(0.2, 0.2)),
+                rise=0.3,
+                fall=-0.1,
+            ),
+        ),
     ]
     head = (
         f"{'element':30s} {'vectorised [samples/s]':>23s} {'loop [samples/s]':>17s} "
