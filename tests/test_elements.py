@@ -117,6 +117,25 @@ def test_vectorised_output_equals_loop(element, e):
     assert np.array_equal(u, np.array(scalar))
 
 
+@pytest.mark.parametrize("element", ELEMENTS, ids=repr)
+def test_scalar_call_takes_the_reference_steps_on_and_across_thresholds(element):
+    # __call__ reads a table of the branches built on first use; the reference is _advance
+    # on the element's own transitions. Inputs on every threshold exactly, just off it, and
+    # jumps across several thresholds at once (a dead-zone relay from -h to +h).
+    levels = sorted({tr.threshold for b in element.branches for tr in element.transitions(b)})
+    e = [0.0]
+    for v in [*levels, 0.0, *levels[::-1]]:
+        e += [v, np.nextafter(v, 10.0), np.nextafter(v, -10.0), 3.0, v, -3.0, v]
+    for start in (0.0, 3.0, -3.0):
+        element.reset()
+        state = element.initial_branch(start)
+        for x in [start, *e]:
+            state = element._advance(state, float(x))
+            b = element.branches[state]
+            assert element(x) == b.gain * x + b.offset
+            assert element._state == state
+
+
 def test_hysteresis_limiter_sequence_holds_until_dropout():
     u, br = HysteresisLimiter(0.5, 0.12).output([0.2, 0.55, 0.3, 0.13, 0.11, 0.3, -0.6, -0.2])
     assert u.tolist() == [0.2, 0.5, 0.5, 0.5, 0.11, 0.3, -0.5, -0.5]

@@ -96,6 +96,7 @@ class Element(control.DescribingFunctionNonlinearity):
     def __init__(self) -> None:
         super().__init__()
         self._state: str | None = None
+        self._call_table: dict[str, tuple[float, float, tuple[tuple[float, int, str], ...]]] = {}
 
     # --- structure used by the simulator ---------------------------------------------------
     def transitions(self, branch: str) -> tuple[Transition, ...]:
@@ -141,17 +142,43 @@ class Element(control.DescribingFunctionNonlinearity):
 
     # --- python-control compatibility -------------------------------------------------------
     def reset(self) -> None:
-        """Forget the state used by the scalar ``__call__``."""
+        """Forget the state used by the scalar ``__call__`` (and its table of branches)."""
         self._state = None
+        self._call_table = {}
 
     def __call__(self, x: float) -> float:
-        """Stateful scalar evaluation (python-control's numerical describing function)."""
-        x = float(np.squeeze(x))
+        """Stateful scalar evaluation (python-control's numerical describing function).
+
+        The same steps as :meth:`_advance` (strict crossings, a jump may cross several
+        thresholds), read from a table of each branch's gain, offset and transitions built on
+        first use (python-control calls this once per sample of its sinusoid).
+        """
+        x = float(x) if isinstance(x, float) else float(np.squeeze(x))
         state = self.initial_branch(x) if self._state is None else self._state
-        state = self._advance(state, x)
+        table = getattr(self, "_call_table", None)
+        if table is None:  # a subclass that did not run Element.__init__
+            table = self._call_table = {}
+        for _ in range(len(self.branches) + 1):
+            row = table.get(state)
+            if row is None:
+                b = self.branches[state]
+                trs = tuple(
+                    (tr.threshold, tr.direction, tr.target) for tr in self.transitions(state)
+                )
+                row = table[state] = (b.gain, b.offset, trs)
+            for threshold, direction, target in row[2]:
+                if (x - threshold) * direction > 0:
+                    state = target
+                    break
+            else:
+                break
+        else:
+            row = table.get(state)
+            if row is None:
+                b = self.branches[state]
+                row = (b.gain, b.offset, ())
         self._state = state
-        b = self.branches[state]
-        return b.gain * x + b.offset
+        return row[0] * x + row[1]
 
     def _advance(self, state: str, x: float) -> str:
         """The branch after the input sample ``x``, from ``state`` (strict crossings)."""
