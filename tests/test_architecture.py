@@ -10,6 +10,7 @@ graph's cycles and the engine's upward imports.
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "nlservo"
@@ -24,7 +25,15 @@ def _module_name(path: Path) -> str:
 
 
 def import_graph() -> dict[str, set[str]]:
-    """``{module: {modules it imports}}`` over ``src/nlservo`` (only nlservo's own modules)."""
+    """``{module: {modules it imports}}`` over ``src/nlservo`` (only nlservo's own modules).
+
+    Parsed once per process (the tests below share it); each call returns its own copy.
+    """
+    return {m: set(ts) for m, ts in _parsed_import_graph().items()}
+
+
+@functools.cache
+def _parsed_import_graph() -> dict[str, set[str]]:
     files = {_module_name(p): p for p in SRC.rglob("*.py")}
     graph: dict[str, set[str]] = {m: set() for m in files}
     for mod, path in files.items():
