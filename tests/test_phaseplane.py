@@ -231,3 +231,33 @@ def test_optimal_result_builds_each_flow_once():
     np.testing.assert_array_equal(first, again)
     fresh = AffineFlow(res.plant.A, res.plant.B * 1.0).states(res.node_states[0], t[t < 1.0])
     np.testing.assert_array_equal(first[t < 1.0], fresh)
+
+
+@pytest.mark.parametrize("element", [Saturation(L), HysteresisLimiter(L, 0.15)])
+def test_e_and_rate_is_e_at_and_edot_at_to_the_bit(element):
+    """The Newton iteration's one-evaluation (e, e') is the pair e_at, edot_at return."""
+    from nlservo._phaseplane import _e_and_rate
+
+    resp = simulate(hopkins(0.8), element, r=1.0, t_end=12.0)
+    rng = np.random.default_rng(3)
+    for t in (np.sort(rng.uniform(0, 12.0, 40)), rng.uniform(0, 12.0, 40), np.array([2.5])):
+        e, ed = _e_and_rate(resp, t)
+        assert np.array_equal(e, resp.e_at(t)) and np.array_equal(ed, resp.edot_at(t))
+    opt = time_optimal(hopkins(0.8), L, 1.0)  # not a simulated Response: asked twice
+    t = np.linspace(0.0, opt.t_end, 17)
+    e, ed = _e_and_rate(opt, t)
+    assert np.array_equal(e, opt.e_at(t)) and np.array_equal(ed, opt.edot_at(t))
+
+
+def test_optimal_results_share_flows_with_the_same_values():
+    """Two solves on one plant and level share each control value's flow (built once), and
+    its states are those of a freshly built flow, to the bit."""
+    plant = control.tf([1], [1, 1.6, 0])
+    a, b = time_optimal(plant, L, 1.0), time_optimal(plant, L, 2.0)
+    assert a._flow(L) is b._flow(L)
+    t = np.linspace(0.0, 3.0, 13)
+    fresh = AffineFlow(a.plant.A, a.plant.B * L)
+    for res in (a, b):
+        np.testing.assert_array_equal(
+            res._flow(L).states(res.node_states[0], t), fresh.states(res.node_states[0], t)
+        )

@@ -57,6 +57,25 @@ _ACCEPT_RTOL = 1e-10  # a solution with a larger relative residual is rejected
 
 # --------------------------------------------------------------------------------------------
 # problem set-up and validation
+# Flows depend only on (A, b), and an AffineFlow's anchors are deterministic: the solves of a
+# sweep (one plant and level, many steps: Hopkins' settling gap, a design map) and their
+# results share each flow instead of repeating its eigenvalue problem, with the same values.
+_SHARED_FLOWS: dict[tuple[tuple[int, ...], bytes, bytes], AffineFlow] = {}
+
+
+def _shared_flow(A: np.ndarray, b: np.ndarray) -> AffineFlow:
+    """``AffineFlow(A, b)``, built once per ``(A, b)`` (a bounded in-memory cache)."""
+    A = np.ascontiguousarray(A, dtype=float)
+    b = np.ascontiguousarray(b, dtype=float)
+    key = (A.shape, A.tobytes(), b.tobytes())
+    flow = _SHARED_FLOWS.get(key)
+    if flow is None:
+        if len(_SHARED_FLOWS) > 256:
+            _SHARED_FLOWS.clear()
+        flow = _SHARED_FLOWS[key] = AffineFlow(A, b)
+    return flow
+
+
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class _Problem:
@@ -76,7 +95,7 @@ class _Problem:
     def flow(self, u: float) -> AffineFlow:
         fl = self.flows.get(u)
         if fl is None:
-            fl = AffineFlow(self.ss.A, self.ss.B * u)
+            fl = _shared_flow(self.ss.A, self.ss.B * u)
             self.flows[u] = fl
         return fl
 
@@ -258,7 +277,7 @@ class TimeOptimalResult(ResponseBase):
         flows = self.__dict__.setdefault("_flows", {})
         flow = flows.get(u)
         if flow is None:
-            flow = flows[u] = AffineFlow(self.plant.A, self.plant.B * u)
+            flow = flows[u] = _shared_flow(self.plant.A, self.plant.B * u)
         return flow
 
     @staticmethod
@@ -998,7 +1017,7 @@ class SwitchingCurve:
         back = flows.get(sign)
         if back is None:
             u = self._branch_u(sign)
-            back = flows[sign] = AffineFlow(-self.plant.A, -self.plant.B * u)
+            back = flows[sign] = _shared_flow(-self.plant.A, -self.plant.B * u)
         return back.states(self.x_target, np.atleast_1d(np.asarray(tau, dtype=float)))
 
     def _branch_e_edot(self, sign: int, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

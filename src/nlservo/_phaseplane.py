@@ -374,6 +374,22 @@ class _Run:
     turning: bool
 
 
+def _e_and_rate(response: Response, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(e_at(t), edot_at(t))`` for a 1-D array ``t``.
+
+    A simulated :class:`Response` gives both from one evaluation of the states (the very
+    arrays its ``e_at`` and ``edot_at`` return, so the bits are the same); any other
+    response (a time-optimal trajectory) is asked twice.
+    """
+    if type(response) is Response:
+        _, e, edot, _ = response._evaluate(t)
+        return np.asarray(e, dtype=float), np.asarray(edot, dtype=float)
+    return (
+        np.asarray(response.e_at(t), dtype=float),
+        np.asarray(response.edot_at(t), dtype=float),
+    )
+
+
 def _newton_times(
     response: Response,
     e: np.ndarray,
@@ -394,10 +410,11 @@ def _newton_times(
     tol = 1e-15 * max(1.0, float(t_scale))
     with np.errstate(divide="ignore", invalid="ignore"):  # e' = 0 at a rest: bisect there
         for _ in range(100):
-            f = np.asarray(response.e_at(t), dtype=float) - e
+            e_t, edot_t = _e_and_rate(response, t)
+            f = e_t - e
             lo = np.where(direction * f < 0, t, lo)
             hi = np.where(direction * f > 0, t, hi)
-            tn = t - f / np.asarray(response.edot_at(t), dtype=float)
+            tn = t - f / edot_t
             bad = ~((tn > lo) & (tn < hi))
             tn[bad] = 0.5 * (lo[bad] + hi[bad])
             done = np.max(np.abs(tn - t)) < tol
