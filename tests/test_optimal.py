@@ -208,8 +208,9 @@ def test_brute_force_bang_bang_cannot_do_better():
     res = time_optimal(plant, 0.5, 1.0)
 
     def gamma(tau: np.ndarray) -> np.ndarray:
-        # Gamma(tau) = int_0^tau exp(A s) B ds, from the augmented exponential
-        return np.array([nlservo._lti.AffineFlow(ss.A, ss.B).state(np.zeros(2), t) for t in tau])
+        # Gamma(tau) = int_0^tau exp(A s) B ds, from the augmented exponential (one flow)
+        flow = nlservo._lti.AffineFlow(ss.A, ss.B)
+        return np.array([flow.state(np.zeros(2), t) for t in tau])
 
     def miss(T: float, m: int = 300) -> float:
         grid = np.linspace(0, T, m + 1)
@@ -515,3 +516,23 @@ def test_the_bound_is_called_level_and_umax_still_works():
         assert velocity_limit(plant, 0.5) == velocity_limit(plant, level=0.5)
     with pytest.raises(ValueError, match="level must be"):
         time_optimal(plant, level=0.0, r=1.0)
+
+
+def test_parametric_time_to_go_is_the_batched_root_to_the_bit():
+    """The parametric curve's root search evaluates one offset at a time; its root is the one
+    Brent's method finds on the batched branch states (_branch_e_edot), bit for bit."""
+    import scipy.optimize
+
+    sc = switching_curve(control.tf([2], [1, 3, 2]), 1.0, (-0.5, 0.5), r=0.4)
+    assert sc.method == "parametric"
+    for e in (0.3, -0.2, 1e-6, 0.45):
+        sign = 1 if e > 0 else -1
+
+        def g(t, _s=sign, _e=e):
+            return float(sc._branch_e_edot(_s, np.array([t]))[0][0]) - _e
+
+        hi = 1.0
+        while g(hi) * sign < 0:
+            hi *= 2.0
+        ref = scipy.optimize.brentq(g, 0.0, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+        assert float(sc.time_to_go(e)[0]) == ref

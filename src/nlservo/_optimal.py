@@ -1011,13 +1011,17 @@ class SwitchingCurve:
     def _branch_u(self, sign: float) -> float:
         return self.u_below if sign > 0 else self.u_above
 
-    def branch_states(self, sign: int, tau: np.ndarray) -> np.ndarray:
-        """Plant states on a branch (``sign`` +1: e > 0, -1: e < 0) at backward times ``tau``."""
+    def _back_flow(self, sign: int) -> AffineFlow:
         flows = self.__dict__.setdefault("_back_flows", {})  # built once per branch
         back = flows.get(sign)
         if back is None:
             u = self._branch_u(sign)
             back = flows[sign] = _shared_flow(-self.plant.A, -self.plant.B * u)
+        return back
+
+    def branch_states(self, sign: int, tau: np.ndarray) -> np.ndarray:
+        """Plant states on a branch (``sign`` +1: e > 0, -1: e < 0) at backward times ``tau``."""
+        back = self._back_flow(sign)
         return back.states(self.x_target, np.atleast_1d(np.asarray(tau, dtype=float)))
 
     def _branch_e_edot(self, sign: int, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -1029,8 +1033,13 @@ class SwitchingCurve:
             return 0.0
         sign = 1 if e > 0 else -1
 
+        back, x_target, C = self._back_flow(sign), self.x_target, self.plant.C
+
         def g(t: float) -> float:
-            return float(self._branch_e_edot(sign, np.array([t]))[0][0]) - e
+            # the error of _branch_e_edot(sign, [t]) by the same arithmetic: the flow's
+            # one-offset state is its batched one's (same bits), kept as a row for the product
+            x = back.state(x_target, float(t))[None, :]
+            return float((self.r - x @ C)[0]) - e
 
         hi = 1.0
         while g(hi) * sign < 0:
