@@ -123,3 +123,17 @@ def test_scaling_construction_roots_unchanged_by_the_vectorised_scan(monkeypatch
     assert fast[1].ray_point.t < 0  # the backwards scan
     for a, b in zip(fast, slow, strict=True):
         assert (a.ray_point, a.ratio, a.time_shift) == (b.ray_point, b.ratio, b.time_shift)
+
+
+@pytest.mark.parametrize("zeta", [0.05, 0.5, 0.8, 1.0, 1.6])
+def test_two_way_scalar_state_is_the_batched_one_to_the_bit(zeta):
+    """The one-offset path (AffineFlow.state, forwards and backwards) gives the bits of the
+    batched states at that offset, on the linear and the saturated flows."""
+    from nlservo.hopkins._trajectories import _sat_flow
+
+    rng = np.random.default_rng(7)
+    offsets = [0.0, -0.0, 1e-12, -1e-12, *rng.uniform(-30.0, 30.0, 60), 200.0, -15.0]
+    for flow in (_TwoWayFlow(_lin_flow(zeta)), _TwoWayFlow(_sat_flow(zeta, 0.5))):
+        for x0 in (np.array([1.0, 0.0]), np.array([-0.05, 0.3])):
+            for t in offsets:
+                assert np.array_equal(flow.state(x0, t), flow.states(x0, np.array([t]))[0])

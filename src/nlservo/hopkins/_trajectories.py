@@ -58,10 +58,11 @@ class _TwoWayFlow:
         as columns, shape (n, len(t)), so that ``x[0]`` is the error either way and a scalar
         expression in ``state`` evaluates a whole grid in one call (:func:`_root_in`)."""
         if np.ndim(t) == 0:
-            # the same single-offset evaluation as states(), without its sign masks
+            # the same single-offset evaluation as states(), without its sign masks and
+            # batching: AffineFlow.state is states() at one offset by the same arithmetic
             if t >= 0:
-                return self.fwd.states(x0, np.array([t]))[0]
-            return self.bwd.states(x0, np.array([-t]))[0]
+                return self.fwd.state(x0, t)
+            return self.bwd.state(x0, -t)
         return self.states(x0, t).T
 
 
