@@ -137,3 +137,30 @@ def test_two_way_scalar_state_is_the_batched_one_to_the_bit(zeta):
         for x0 in (np.array([1.0, 0.0]), np.array([-0.05, 0.3])):
             for t in offsets:
                 assert np.array_equal(flow.state(x0, t), flow.states(x0, np.array([t]))[0])
+
+
+def test_overshoot_neighbourhood_and_pell_b_unchanged_by_the_vectorised_scan(monkeypatch):
+    # time_near_overshoot and graphical_b_to_overshoot scan a grid in one call; forced point
+    # by point (their functions given scalars only) the roots are the same to the last bit
+    from nlservo.hopkins import _fig3, _graphical, graphical_b_to_overshoot
+
+    def run():
+        near = [
+            phase_plane_construction(z, 0.5, 1.0, os).time_near_overshoot(r)
+            for z, os in ((0.5, 0.2), (0.8, 0.05))
+            for r in (0.01, 0.003)
+        ]
+        pell = [
+            graphical_b_to_overshoot(z, 0.5, 1.0, step=0.4, center=c)
+            for z in (0.5, 0.8)
+            for c in ("midpoint", "chord", "start")
+        ]
+        return near, pell
+
+    fast = run()
+    scalar = lambda f, lo, hi, n=400: _root_in(_scalar_only(f), lo, hi, n)  # noqa: E731
+    monkeypatch.setattr(_fig3, "_root_in", scalar)
+    monkeypatch.setattr(_graphical, "_root_in", scalar)
+    slow = run()
+    assert fast == slow
+    assert all(v is not None for v in fast[1])

@@ -138,8 +138,10 @@ class Fig3Construction:
         t_os = self.overshoot_time_3
         x_os = self._lin.state([self.e0, 0.0], t_os)
 
-        def dist(s: float) -> float:
+        def dist(s: float | np.ndarray) -> float | np.ndarray:
             x = self._lin.state([self.e0, 0.0], t_os - s)
+            if np.ndim(s):  # a grid at once (the scan; its doubtful signs are rechecked)
+                return np.hypot(x[0] - x_os[0], x[1] - x_os[1]) - radius
             return float(math.hypot(x[0] - x_os[0], x[1] - x_os[1]) - radius)
 
         if dist(t_os) <= 0:

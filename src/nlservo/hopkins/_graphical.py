@@ -149,8 +149,10 @@ def graphical_b_to_overshoot(
     t3 = pell_trajectory(servo_acceleration(zeta), e0, 0.0, step, stop_at_turn=True, center=center)
     a = (float(t1.e[-1]), float(t1.edot[-1]))
 
-    def cross(t: float) -> float:
+    def cross(t: float | np.ndarray) -> float | np.ndarray:
         e, v = t3.at(t)
+        if np.ndim(t):  # a grid at once: the same products, element by element
+            return e * a[1] - v * a[0]
         return float(e[0] * a[1] - v[0] * a[0])
 
     root = _root_in(cross, float(t3.t[0]) + 1e-9, float(t3.t[-1]), n=2000)
