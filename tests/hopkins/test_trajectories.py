@@ -164,3 +164,27 @@ def test_overshoot_neighbourhood_and_pell_b_unchanged_by_the_vectorised_scan(mon
     slow = run()
     assert fast == slow
     assert all(v is not None for v in fast[1])
+
+
+def test_meets_trajectory3_unchanged_by_the_vectorised_scan(monkeypatch):
+    # the scan for trajectory 1 meeting trajectory 3 evaluates its 801 points in one call
+    # (Newton on the batched states); point by point (two Brent searches per point, as before)
+    # the meeting points are the same to the last bit
+    from nlservo.hopkins import _fig3
+
+    cases = [(z, e0) for z in (0.3, 0.5, 0.7, 0.95) for e0 in (0.6, 1.0, 1.6)]
+
+    def run():
+        out = []
+        for z, e0 in cases:
+            try:  # Hopkins' zeta = 0.5 criterion: the linear system's overshoot
+                c = phase_plane_construction(z, 0.5, e0, linear_overshoot(z, e0))
+            except ValueError:
+                continue
+            out.append(c.meets_trajectory3())
+        return out
+
+    fast = run()
+    assert len(fast) >= 8
+    monkeypatch.setattr(_fig3, "_grid_values", lambda f, g: np.array([f(float(x)) for x in g]))
+    assert run() == fast

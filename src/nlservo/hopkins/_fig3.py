@@ -19,7 +19,15 @@ from scipy.optimize import brentq
 
 from .._lti import AffineFlow
 from .._validate import positive as _positive
-from ._trajectories import _cross2, _lin_flow, _root_in, _sat_flow, _time_to_level, _TwoWayFlow
+from ._trajectories import (
+    _cross2,
+    _grid_values,
+    _lin_flow,
+    _root_in,
+    _sat_flow,
+    _time_to_level,
+    _TwoWayFlow,
+)
 
 __all__ = ["PhasePoint", "Fig3Construction", "phase_plane_construction"]
 
@@ -182,11 +190,22 @@ def _trajectory1_meets_linear(
         t = brentq(lambda s: float(lin.state(x3, s)[0] - e), 0.0, t_end3, xtol=1e-15)
         return float(lin.state(x3, t)[1])
 
+    def gap(e: float | np.ndarray) -> float | np.ndarray:
+        if np.ndim(e) == 0:
+            return rate1(e) - rate3(e)
+        # a grid at once: both times by safeguarded Newton steps on the batched states
+        # (_grid_values rechecks every doubtful sign with the scalar gap above)
+        ea = np.asarray(e, dtype=float)
+        t1 = _falling_times(sat, x1, ea, _time_to_level(sat, x1, float(ea.min()), "trajectory 1"))
+        t3 = _falling_times(lin, x3, ea, t_end3)
+        return sat.states(x1, t1)[:, 1] - lin.states(x3, t3)[:, 1]
+
     lo = max(0.0, e_end3)
     grid = np.linspace(e0 * (1 - 1e-6), lo + 1e-9 * e0, 801)
+    # the signs of the point-by-point scan (one vectorised call, doubtful signs rechecked)
+    vals = _grid_values(gap, grid)
     prev_e, prev = None, None
-    for ee in grid:
-        val = rate1(ee) - rate3(ee)
+    for ee, val in zip(grid, vals, strict=True):
         if prev is not None and prev > 0 >= val:
             root = brentq(lambda x: rate1(x) - rate3(x), ee, prev_e, xtol=1e-15)
             t = _time_to_level(sat, x1, root, "trajectory 1")
@@ -196,6 +215,33 @@ def _trajectory1_meets_linear(
         "trajectory 1 does not cross trajectory 3 above e = 0: no dropout in (0, level) puts "
         "the compensated system on trajectory 3"
     )
+
+
+def _falling_times(flow, x0: np.ndarray, levels: np.ndarray, t_hi: float) -> np.ndarray:
+    """Times in ``[0, t_hi]`` where ``e`` (falling there from ``x0``) equals each of ``levels``.
+
+    All at once: safeguarded Newton steps (a step leaving its bracket bisects instead) on the
+    batched states, until no time moves by more than ``1e-15 max(1, t_hi)``; levels outside
+    the run's range end at the bracket's ends. Accurate to rounding, not the bits of a
+    scalar root search: it decides only signs that are far from doubtful.
+    """
+    lo, hi = np.zeros(levels.size), np.full(levels.size, float(t_hi))
+    t = 0.5 * (lo + hi)
+    tol = 1e-15 * max(1.0, float(t_hi))
+    with np.errstate(divide="ignore", invalid="ignore"):  # e' = 0 at a rest: bisect there
+        for _ in range(200):
+            x = flow.states(x0, t)
+            f = x[:, 0] - levels
+            lo = np.where(f > 0, t, lo)
+            hi = np.where(f < 0, t, hi)
+            tn = t - f / x[:, 1]
+            bad = ~((tn > lo) & (tn < hi))
+            tn[bad] = 0.5 * (lo[bad] + hi[bad])
+            done = np.max(np.abs(tn - t)) < tol
+            t = tn
+            if done:
+                break
+    return t
 
 
 def phase_plane_construction(
