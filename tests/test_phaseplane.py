@@ -235,7 +235,8 @@ def test_optimal_result_builds_each_flow_once():
 
 @pytest.mark.parametrize("element", [Saturation(L), HysteresisLimiter(L, 0.15)])
 def test_e_and_rate_is_e_at_and_edot_at_to_the_bit(element):
-    """The Newton iteration's one-evaluation (e, e') is the pair e_at, edot_at return."""
+    """The Newton iteration's one-evaluation (e, e') is the pair e_at, edot_at return
+    (simulated and time-optimal responses)."""
     from nlservo._phaseplane import _e_and_rate
 
     resp = simulate(hopkins(0.8), element, r=1.0, t_end=12.0)
@@ -243,7 +244,7 @@ def test_e_and_rate_is_e_at_and_edot_at_to_the_bit(element):
     for t in (np.sort(rng.uniform(0, 12.0, 40)), rng.uniform(0, 12.0, 40), np.array([2.5])):
         e, ed = _e_and_rate(resp, t)
         assert np.array_equal(e, resp.e_at(t)) and np.array_equal(ed, resp.edot_at(t))
-    opt = time_optimal(hopkins(0.8), L, 1.0)  # not a simulated Response: asked twice
+    opt = time_optimal(hopkins(0.8), L, 1.0)  # a time-optimal result: its own states, once
     t = np.linspace(0.0, opt.t_end, 17)
     e, ed = _e_and_rate(opt, t)
     assert np.array_equal(e, opt.e_at(t)) and np.array_equal(ed, opt.edot_at(t))

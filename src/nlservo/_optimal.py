@@ -334,6 +334,15 @@ class TimeOptimalResult(ResponseBase):
         u = self.control(t)
         return -(x @ self.plant.A.T + np.outer(u, self.plant.B)) @ self.plant.C
 
+    def _error_and_rate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(error(t), error_rate(t))`` from one evaluation of the states (the same
+        expressions, so the same bits as the two calls)."""
+        x = self.states(t)
+        u = self.control(t)
+        e = self.r - x @ self.plant.C
+        edot = -(x @ self.plant.A.T + np.outer(u, self.plant.B)) @ self.plant.C
+        return e, edot
+
     # --- the interface of the simulator's Response (step_metrics, phase-plane helpers) ------
     @property
     def t_end(self) -> float:

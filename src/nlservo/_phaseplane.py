@@ -17,6 +17,7 @@ from scipy.optimize import brentq
 from scipy.special import beta as beta_function
 from scipy.special import betainc
 
+from ._optimal import TimeOptimalResult
 from ._simulate import Response
 
 __all__ = ["PhasePlane", "phase_plane", "reciprocal_velocity", "traversal_time"]
@@ -377,12 +378,15 @@ class _Run:
 def _e_and_rate(response: Response, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(e_at(t), edot_at(t))`` for a 1-D array ``t``.
 
-    A simulated :class:`Response` gives both from one evaluation of the states (the very
-    arrays its ``e_at`` and ``edot_at`` return, so the bits are the same); any other
-    response (a time-optimal trajectory) is asked twice.
+    A simulated :class:`Response` and a :class:`TimeOptimalResult` give both from one
+    evaluation of the states (the very arrays, or expressions, of their ``e_at`` and
+    ``edot_at``, so the bits are the same); any other response is asked twice.
     """
     if type(response) is Response:
         _, e, edot, _ = response._evaluate(t)
+        return np.asarray(e, dtype=float), np.asarray(edot, dtype=float)
+    if type(response) is TimeOptimalResult:
+        e, edot = response._error_and_rate(t)
         return np.asarray(e, dtype=float), np.asarray(edot, dtype=float)
     return (
         np.asarray(response.e_at(t), dtype=float),
