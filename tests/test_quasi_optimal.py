@@ -16,7 +16,6 @@ from plants import hopkins
 
 from nlservo import (
     ChainedResponse,
-    HysteresisLimiter,
     Saturation,
     approximate_deceleration,
     best_dropout,
@@ -230,27 +229,3 @@ def test_equivalent_damping_bad_input():
         equivalent_damping(control.tf([1], np.polymul([1, 0.2, 1], [1, 0.05])))
     with pytest.raises(ValueError, match="TransferFunction or StateSpace"):
         equivalent_damping([1, 2, 3])
-
-
-@pytest.mark.parametrize("zeta", [0.5, 0.8, 1.2])
-@pytest.mark.parametrize("d", [1e-9, 0.05, 0.2, 0.5 * (1 - 1e-9)])
-@pytest.mark.parametrize("r", [1.0, -2.0, 0.6])
-def test_first_overshoot_is_step_metrics_overshoot_to_the_bit(zeta, d, r):
-    """dropout_for_overshoot's overshoot-only reading equals step_metrics' overshoot exactly
-    (also where there is no overshoot, read by step_metrics itself)."""
-    from nlservo._dropout_design import _first_overshoot
-
-    for element in (HysteresisLimiter(0.5, d), Saturation(0.5)):
-        resp = simulate(hopkins(zeta), element, r=r)
-        assert _first_overshoot(resp, abs(r)) == resp.metrics(band=abs(r)).overshoot
-
-
-def test_first_overshoot_raises_as_step_metrics():
-    from nlservo._dropout_design import _first_overshoot
-
-    short = simulate(hopkins(0.5), HysteresisLimiter(0.5, 0.1), r=1.0, t_end=3.0)
-    with pytest.raises(ValueError, match="not settled") as a:
-        _first_overshoot(short, 0.01)
-    with pytest.raises(ValueError, match="not settled") as b:
-        short.metrics(band=0.01)
-    assert str(a.value) == str(b.value)

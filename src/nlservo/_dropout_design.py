@@ -12,8 +12,6 @@ import math
 from scipy.optimize import brentq
 
 from ._elements import HysteresisLimiter
-from ._metrics import _first, step_metrics
-from ._response import ResponseLike
 from ._simulate import simulate
 from ._types import Plant
 
@@ -82,7 +80,7 @@ def dropout_for_overshoot(
 
     def os_of(d: float) -> float:
         resp = simulate(plant, HysteresisLimiter(level, d), r=r, t_end=t_end)
-        return _first_overshoot(resp, abs(r))
+        return resp.metrics(band=abs(r)).overshoot
 
     lo, hi = level * 1e-9, level * (1 - 1e-9)
     f_lo, f_hi = os_of(lo) - overshoot, os_of(hi) - overshoot
@@ -92,30 +90,3 @@ def dropout_for_overshoot(
             f"{f_lo + overshoot:.6g} (dropout at 0) for this plant and step; got {overshoot}"
         )
     return float(brentq(lambda d: os_of(d) - overshoot, lo, hi, xtol=xtol))
-
-
-def _first_overshoot(response: ResponseLike, band: float) -> float:
-    """``step_metrics(response, band).overshoot``, without the other figures of merit.
-
-    The overshoot is computed by the very steps of :func:`nlservo.step_metrics` (the first
-    crossing of the final error, then the first turning point after it), and the response
-    is checked as there: a zero step, or a response not settled within ``band`` by its end,
-    raises the same ``ValueError``. The delay, rise and settling times are not searched for:
-    a response that crosses its final error has crossed every fraction of its change on
-    the way; one that does not (no overshoot) is handed to ``step_metrics`` itself, so that
-    its checks on the 10/50/90 % crossings decide as before.
-    """
-    e0 = float(response.e_at(0.0))
-    e_final = response.final_error()
-    change = e0 - e_final
-    if change == 0.0:
-        return step_metrics(response, band).overshoot  # raises: the step is zero
-    sgn = 1.0 if change > 0 else -1.0
-    zero_cross = _first(response.crossings(e_final, direction=-int(sgn)))
-    e_end = float(response.e_at(response.t_end))
-    if zero_cross is None or abs(e_end - e_final) > band:
-        return step_metrics(response, band).overshoot  # no overshoot, or raises: not settled
-    turns = response.extrema(after=zero_cross)
-    if turns.size:
-        return max(0.0, -sgn * (float(response.e_at(float(turns[0]))) - e_final))
-    return max(0.0, -sgn * (e_end - e_final))  # still moving away at t_end
