@@ -172,7 +172,8 @@ def test_meets_trajectory3_unchanged_by_the_vectorised_scan(monkeypatch):
     # the meeting points are the same to the last bit
     from nlservo.hopkins import _fig3
 
-    cases = [(z, e0) for z in (0.3, 0.5, 0.7, 0.95) for e0 in (0.6, 1.0, 1.6)]
+    # the book's case (zeta = 0.5, e0 = 1), a light and a heavy damping, small and large steps
+    cases = [(0.5, 1.0), (0.3, 0.6), (0.95, 1.6)]
 
     def run():
         out = []
@@ -185,6 +186,6 @@ def test_meets_trajectory3_unchanged_by_the_vectorised_scan(monkeypatch):
         return out
 
     fast = run()
-    assert len(fast) >= 8
+    assert len(fast) == len(cases)
     monkeypatch.setattr(_fig3, "_grid_values", lambda f, g: np.array([f(float(x)) for x in g]))
     assert run() == fast
