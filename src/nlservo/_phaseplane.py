@@ -403,18 +403,34 @@ def _newton_times(
     direction: int,
     t_scale: float,
 ) -> np.ndarray:
-    """Times ``t`` in the brackets ``[lo, hi]`` where the exact ``e(t)`` equals ``e``.
-
-    ``e`` is monotone on each bracket (rising for ``direction`` +1, falling for -1); every
-    node takes a Newton step at once, and a step that leaves its bracket is replaced by
-    bisection. Stops when no node moves by more than ``1e-15 max(1, t_scale)``.
-    """
+    """Times ``t`` in the brackets ``[lo, hi]`` where the exact ``e(t)`` of ``response`` equals
+    ``e`` (:func:`_bracketed_newton` on the response's e and e')."""
     if t.size == 0:
         return t
+    return _bracketed_newton(lambda tt: _e_and_rate(response, tt), e, lo, hi, t, direction, t_scale)
+
+
+def _bracketed_newton(
+    e_and_rate,
+    e: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    t: np.ndarray,
+    direction: int,
+    t_scale: float,
+    iterations: int = 100,
+) -> np.ndarray:
+    """Times ``t`` in the brackets ``[lo, hi]`` where ``e(t)`` equals ``e``, all at once.
+
+    ``e_and_rate(t)`` gives e and e' at the times ``t``; ``e`` is monotone on each bracket
+    (rising for ``direction`` +1, falling for -1). Every node takes a Newton step at once, and a
+    step that leaves its bracket is replaced by bisection. Stops when no node moves by more
+    than ``1e-15 max(1, t_scale)`` (or after ``iterations`` steps).
+    """
     tol = 1e-15 * max(1.0, float(t_scale))
     with np.errstate(divide="ignore", invalid="ignore"):  # e' = 0 at a rest: bisect there
-        for _ in range(100):
-            e_t, edot_t = _e_and_rate(response, t)
+        for _ in range(iterations):
+            e_t, edot_t = e_and_rate(t)
             f = e_t - e
             lo = np.where(direction * f < 0, t, lo)
             hi = np.where(direction * f > 0, t, hi)

@@ -18,6 +18,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .._lti import AffineFlow
+from .._phaseplane import _bracketed_newton
 from .._validate import positive as _positive
 from ._trajectories import (
     _cross2,
@@ -226,22 +227,12 @@ def _falling_times(flow, x0: np.ndarray, levels: np.ndarray, t_hi: float) -> np.
     scalar root search: it decides only signs that are far from doubtful.
     """
     lo, hi = np.zeros(levels.size), np.full(levels.size, float(t_hi))
-    t = 0.5 * (lo + hi)
-    tol = 1e-15 * max(1.0, float(t_hi))
-    with np.errstate(divide="ignore", invalid="ignore"):  # e' = 0 at a rest: bisect there
-        for _ in range(200):
-            x = flow.states(x0, t)
-            f = x[:, 0] - levels
-            lo = np.where(f > 0, t, lo)
-            hi = np.where(f < 0, t, hi)
-            tn = t - f / x[:, 1]
-            bad = ~((tn > lo) & (tn < hi))
-            tn[bad] = 0.5 * (lo[bad] + hi[bad])
-            done = np.max(np.abs(tn - t)) < tol
-            t = tn
-            if done:
-                break
-    return t
+
+    def e_and_rate(t):
+        x = flow.states(x0, t)
+        return x[:, 0], x[:, 1]
+
+    return _bracketed_newton(e_and_rate, levels, lo, hi, 0.5 * (lo + hi), -1, t_hi, 200)
 
 
 def phase_plane_construction(
