@@ -496,12 +496,7 @@ class AffineFlow:
         """``(c x_k, q, dq)``: the series of ``c @ x(k H + d)`` about anchor ``k`` (in the
         coordinates the series is built in), ``q_j = c M^(j-1) f_k / j!`` and ``j q_j``."""
         x0c = np.ascontiguousarray(x0, dtype=float)
-        if k > self._MAX_ANCHORS:
-            xs, f = self._far_anchors(x0c, np.array([k], dtype=np.int64))
-            xk, fk = xs[0], f[0]
-        else:
-            xs, f = self._anchors(x0c, k)
-            xk, fk = xs[k], f[k]
+        xk, fk = self._anchor(x0c, k)
         n, K = self.n, self._TERMS
         # q_j = c M^(j-1) f_k / j!, j = 1..K
         q = (self._scaled_powers.reshape(K, n, n) @ fk) @ c
@@ -577,14 +572,17 @@ class AffineFlow:
             return self._state1(x0 / self._scale, tau, math.floor(q)) * self._scale
         return self._state1(x0, tau, math.floor(q))
 
-    def _state1(self, x0: np.ndarray, tau: float, k: int) -> np.ndarray:
-        """The size-one case of :meth:`_states`: anchor ``k = floor(tau / H)``."""
+    def _anchor(self, x0: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The state and rate ``(x_k, f_k)`` at anchor ``k`` (far anchors by binary powers)."""
         if k > self._MAX_ANCHORS:
             xs, f = self._far_anchors(x0, np.array([k], dtype=np.int64))
-            xk, fk = xs[0], f[0]
-        else:
-            xs, f = self._anchors(x0, k)
-            xk, fk = xs[k], f[k]
+            return xs[0], f[0]
+        xs, f = self._anchors(x0, k)
+        return xs[k], f[k]
+
+    def _state1(self, x0: np.ndarray, tau: float, k: int) -> np.ndarray:
+        """The size-one case of :meth:`_states`: anchor ``k = floor(tau / H)``."""
+        xk, fk = self._anchor(x0, k)
         delta = tau - k * self.H
         n = self.n
         S1 = (np.cumprod(np.full(self._TERMS, delta)) @ self._scaled_powers).reshape(n, n)
