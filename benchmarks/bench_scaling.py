@@ -105,7 +105,7 @@ def run(name, plant, n_switch=1000, n_ivp=100, repeat=1):
         f"({1e3 * per_ours:6.3f} ms each); solve_ivp Radau {1e3 * per_ivp:8.2f} ms each; "
         f"ratio {per_ivp / per_ours:7.1f}x; max |dt_switch| over {n_ivp}: {dev:.1e}"
     )
-    return t_exact, len(ours)
+    return t_exact, len(ours), per_ivp / per_ours
 
 
 def issue_cases():
@@ -118,9 +118,20 @@ def issue_cases():
     print(f"{'poles 1..1000, t_end = 1':<28} {len(resp.events):>6} switchings in {t:7.3f} s")
 
 
-if __name__ == "__main__":
+def main() -> dict:
+    """Print the table; return the headline figures for benchmarks/run_all.py."""
     print(__doc__.splitlines()[0])
     print(f"order {POLES.size}, poles {POLES[0]:g} .. {POLES[-1]:g} rad/s, relay {RELAY}")
-    run("cascade (well scaled)", spread_cascade())
-    run("transfer function (companion)", spread_tf())
+    t_c, n_c, x_c = run("cascade (well scaled)", spread_cascade())
+    t_t, n_t, x_t = run("transfer function (companion)", spread_tf())
     issue_cases()
+    return {
+        f"cascade s for {n_c} switchings": t_c,
+        "cascade x(Radau) per switching": x_c,
+        f"companion s for {n_t} switchings": t_t,
+        "companion x(Radau) per switching": x_t,
+    }
+
+
+if __name__ == "__main__":
+    main()
