@@ -6,8 +6,7 @@ Radau at rtol 1e-7 for 20 time units, and the Fig. 10 comparator's drift at 200 
 1-state Radau solves at rtol 1e-9). The alternative is the same ``solve_ivp`` calls with
 scipy's ``Radau`` class itself. SmallRadau runs scipy's algorithm in Python floats, so the
 two agree to rounding, not bit for bit: the benchmark checks the agreement (the loop's plant
-states within 1e-6, the drift within 1e-7 relative). LapackRadau, scipy's Radau with direct
-LAPACK calls, is timed too and must equal scipy's bit for bit. The non-stiff route: Ito's 3.4 loop
+states within 1e-6, the drift within 1e-7 relative). The non-stiff route: Ito's 3.4 loop
 with the two on-off elements of Fig. 15 tabulated as a steep curve, ``simulate_circuit`` with
 DOP853 at rtol 1e-10 for 60 time units and its oscillation, SmallDOP853 against scipy's
 ``DOP853`` (frequency and amplitude within 1e-7 relative).
@@ -37,7 +36,7 @@ from nlservo.hardware import (  # noqa: E402
     simulate_circuit,
 )
 from nlservo.hardware._dop853 import SmallDOP853  # noqa: E402
-from nlservo.hardware._radau import LapackRadau, SmallRadau  # noqa: E402
+from nlservo.hardware._radau import SmallRadau  # noqa: E402
 
 
 def _with(name, method, fn):
@@ -106,20 +105,18 @@ def main() -> dict:
         ("comparator drift", _drift, 0.0, 1e-7),
     ):
         times, vals = {}, {}
-        for label, cls in (("small", SmallRadau), ("lapack", LapackRadau), ("scipy", Radau)):
+        for label, cls in (("small", SmallRadau), ("scipy", Radau)):
             times[label], vals[label] = best_of(
                 lambda cls=cls, fn=fn: _with("Radau", cls, fn), repeat=2
             )
-        if not np.array_equal(vals["lapack"], vals["scipy"]):
-            raise AssertionError(f"{name}: LapackRadau differs from scipy's Radau")
         dev = float(np.max(np.abs(vals["small"] - vals["scipy"])))
         scale = float(np.max(np.abs(vals["scipy"])))
         if dev > atol + rtol * scale:
             raise AssertionError(f"{name}: SmallRadau deviates by {dev:.3g} from scipy's Radau")
         ratio = times["scipy"] / times["small"]
         print(
-            f"{name:18s} SmallRadau {times['small']:7.3f} s   LapackRadau {times['lapack']:7.3f} s"
-            f"   scipy Radau {times['scipy']:7.3f} s   ratio {ratio:5.2f}   largest deviation "
+            f"{name:18s} SmallRadau {times['small']:7.3f} s   scipy Radau {times['scipy']:7.3f} s"
+            f"   ratio {ratio:5.2f}   largest deviation "
             f"{dev:.2g}"
         )
         out[f"{name} speed-up"] = ratio
