@@ -38,6 +38,19 @@ __all__ = [
 ]
 
 
+def _positions(t: np.ndarray) -> list[float]:
+    """One input value for each position on the line cut by the sorted thresholds ``t``:
+    below ``t[0]``, each threshold itself, and the midpoint of each gap (past ``t[-1]``: one
+    above it); ``[0.0]`` when there is no threshold."""
+    if not t.size:
+        return [0.0]
+    rep = [t[0] - 1.0]
+    for i in range(t.size):
+        rep.append(t[i])
+        rep.append((t[i] + t[i + 1]) / 2 if i < t.size - 1 else t[-1] + 1.0)
+    return rep
+
+
 def _branch_table(element: Element) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Next-branch table for one sample, reproducing ``Element._state_sequence_loop``.
 
@@ -48,14 +61,7 @@ def _branch_table(element: Element) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     names = list(element.branches)
     thr = sorted({tr.threshold for n in names for tr in element.transitions(n)})
     t = np.array(thr, dtype=float)
-    if t.size:
-        inner = [(t[i] + t[i + 1]) / 2 for i in range(t.size - 1)]
-        rep = [t[0] - 1.0]
-        for i in range(t.size):
-            rep.append(t[i])
-            rep.append(inner[i] if i < t.size - 1 else t[-1] + 1.0)
-    else:
-        rep = [0.0]
+    rep = _positions(t)
     table = np.empty((len(names), len(rep)), dtype=np.intp)
     for s0 in range(len(names)):
         for j, x in enumerate(rep):
@@ -553,14 +559,7 @@ def _union_tables(
     """
     parts = [_branch_table(el) for el in elements]
     t = np.array(sorted({float(v) for tj, *_ in parts for v in tj}), dtype=float)
-    if t.size:
-        inner = [(t[i] + t[i + 1]) / 2 for i in range(t.size - 1)]
-        rep = [t[0] - 1.0]
-        for i in range(t.size):
-            rep.append(t[i])
-            rep.append(inner[i] if i < t.size - 1 else t[-1] + 1.0)
-    else:
-        rep = [0.0]
+    rep = _positions(t)
     rep = np.array(rep)
     first = np.cumsum([0] + [tab.shape[0] for _, tab, _, _ in parts])[:-1]
     table = np.concatenate(
