@@ -78,6 +78,18 @@ def run(eb):
     return eb.execute(workers=2, log=eb.log.append)
 
 
+def add_cell(eb, source):
+    nb = eb._read(eb.BOOK / "chapter.ipynb")
+    nb.cells.append(nbformat.v4.new_code_cell(source))
+    nbformat.write(nb, eb.BOOK / "chapter.ipynb")
+
+
+def claims_ran_after_the_chapter(log):
+    return log.index("execute_book: executing claims") > max(
+        i for i, m in enumerate(log) if m.startswith("execute_book: chapter ")
+    )
+
+
 def statuses(results):
     return {k: r.status for k, r in results.items()}
 
@@ -91,9 +103,7 @@ def outputs(eb, name):
 
 def test_runs_once_then_reuses_and_re_runs_on_a_source_change(eb):
     # (Only here does the chapter import matplotlib: each kernel start costs a second of CPU.)
-    nb = eb._read(eb.BOOK / "chapter.ipynb")
-    nb.cells.append(nbformat.v4.new_code_cell("import matplotlib\nprint(matplotlib.get_backend())"))
-    nbformat.write(nb, eb.BOOK / "chapter.ipynb")
+    add_cell(eb, "import matplotlib\nprint(matplotlib.get_backend())")
     assert statuses(run(eb)) == {"chapter": "executed", "claims": "executed"}
     assert "matplotlib_inline" in outputs(eb, "chapter")  # figures show in the kernels
     assert "['1']" in outputs(eb, "claims")
@@ -108,9 +118,7 @@ def test_runs_once_then_reuses_and_re_runs_on_a_source_change(eb):
 
 def test_a_code_change_re_runs_that_notebook_and_then_the_claims_page(eb):
     run(eb)
-    assert eb.log.index("execute_book: executing claims") > max(
-        i for i, m in enumerate(eb.log) if m.startswith("execute_book: chapter ")
-    )
+    assert claims_ran_after_the_chapter(eb.log)
     # A dropped claim does not linger: the chapter's old verdicts go before it runs again.
     (eb.CLAIMS / "stale.json").write_text(json.dumps({"section": "chapter#old", "value": "9"}))
     eb._save_state(inputs=eb.inputs_digest(), claims=eb.claims_digest())
@@ -119,17 +127,13 @@ def test_a_code_change_re_runs_that_notebook_and_then_the_claims_page(eb):
     nbformat.write(nb, eb.BOOK / "chapter.ipynb")
     eb.log.clear()
     assert statuses(run(eb)) == {"chapter": "executed", "claims": "executed"}
-    assert eb.log.index("execute_book: executing claims") > max(
-        i for i, m in enumerate(eb.log) if m.startswith("execute_book: chapter ")
-    )
+    assert claims_ran_after_the_chapter(eb.log)
     assert not (eb.CLAIMS / "stale.json").exists()
     assert "['3']" in outputs(eb, "claims")  # the claims page saw the new verdict only
 
 
 def test_a_failing_cell_fails_and_is_not_cached(eb):
-    nb = eb._read(eb.BOOK / "chapter.ipynb")
-    nb.cells.append(nbformat.v4.new_code_cell("assert 1 == 2, 'the comparison fails'"))
-    nbformat.write(nb, eb.BOOK / "chapter.ipynb")
+    add_cell(eb, "assert 1 == 2, 'the comparison fails'")
     results = run(eb)
     assert results["chapter"].status == "failed"
     assert "the comparison fails" in eb.report(results)
@@ -137,9 +141,7 @@ def test_a_failing_cell_fails_and_is_not_cached(eb):
 
 
 def test_stderr_output_fails(eb):
-    nb = eb._read(eb.BOOK / "chapter.ipynb")
-    nb.cells.append(nbformat.v4.new_code_cell("import sys; print('careful', file=sys.stderr)"))
-    nbformat.write(nb, eb.BOOK / "chapter.ipynb")
+    add_cell(eb, "import sys; print('careful', file=sys.stderr)")
     results = run(eb)
     assert results["chapter"].status == "failed"
     assert "wrote to stderr" in eb.report(results)
