@@ -52,6 +52,7 @@ def _parsed_import_graph() -> dict[str, set[str]]:
                 targets = [base_name]
                 # ``from pkg import sub`` imports the submodule ``pkg.sub``
                 targets += [f"{base_name}.{a.name}" for a in node.names]
+            targets += _lazy_exports(node, package)
             for t in targets:
                 if t not in files:
                     continue
@@ -62,6 +63,21 @@ def _parsed_import_graph() -> dict[str, set[str]]:
                     if step in files and not mod.startswith(step + ".") and step != mod:
                         graph[mod].add(step)
     return graph
+
+
+def _lazy_exports(node: ast.AST, package: str) -> list[str]:
+    """The modules a package's lazy ``_EXPORTS = {name: ".module"}`` table imports on first
+    use (the root ``nlservo/__init__``, PEP 562): edges like those of its import statements."""
+    if isinstance(node, ast.AnnAssign):
+        targets = [node.target]
+    elif isinstance(node, ast.Assign):
+        targets = node.targets
+    else:
+        return []
+    if "_EXPORTS" not in [getattr(t, "id", None) for t in targets]:
+        return []
+    # ".module" is a module of the package; a bare name is a subpackage
+    return [f"{package}.{m.lstrip('.')}" for m in ast.literal_eval(node.value).values()]
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -122,6 +138,7 @@ def test_the_graph_sees_the_package():
     assert "nlservo._simulate" in g["nlservo._metrics"] or "nlservo._simulate" in g
     assert "nlservo._elements" in g["nlservo.hopkins._servo"]
     assert "nlservo.hopkins" in g["nlservo"]
+    assert "nlservo._simulate" in g["nlservo"]  # through the lazy _EXPORTS table
 
 
 def test_cycle_detection_finds_a_cycle():

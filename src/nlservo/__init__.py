@@ -13,234 +13,150 @@ names. The reproductions are subpackages, :mod:`nlservo.hopkins` and :mod:`nlser
 takes Hopkins' zeta, a thesis table or a thesis case), beside :mod:`nlservo.hardware` (the
 analog-computer circuit models) and :mod:`nlservo.report` (tables, verdicts, claims). Thesis
 code imports the engine; the engine never imports a subpackage.
+
+Importing :mod:`nlservo` is cheap: a name is imported from its module on first use (PEP 562),
+so ``from nlservo import data`` or ``import nlservo.report`` does not load python-control,
+scipy.signal and matplotlib, which the engine needs. ``__all__`` lists every public name;
+:data:`_EXPORTS` says where each lives.
 """
 
 from __future__ import annotations
 
+import importlib
+from typing import Any
+
 __version__ = "0.1.0"
 
-__all__: list[str] = []
+#: Every public name and the module it is imported from (relative to this package); a
+#: subpackage maps to its own name. Grouped by module, in the order of the API reference.
+_EXPORTS: dict[str, str] = {
+    # type aliases
+    "Plant": "._types",
+    # elements
+    "Branch": "._elements",
+    "Element": "._elements",
+    "HysteresisLimiter": "._elements",
+    "Linear": "._elements",
+    "Relay": "._elements",
+    "Saturation": "._elements",
+    "Transition": "._elements",
+    # elements a user draws: any piecewise-linear characteristic, a hysteresis of two, backlash
+    "Backlash": "._backlash",
+    "Hysteresis": "._piecewise",
+    "PiecewiseLinear": "._piecewise",
+    "traced_describing_function": "._piecewise",
+    # simulate
+    "ChatteringError": "._simulate",
+    "DivergenceError": "._simulate",
+    "Event": "._simulate",
+    "Response": "._simulate",
+    "Segment": "._simulate",
+    "SwitchLimitError": "._simulate",
+    "simulate": "._simulate",
+    # metrics
+    "ResponseBase": "._metrics",
+    "ResponseLike": "._response",
+    "SteadyOscillation": "._metrics",
+    "StepMetrics": "._metrics",
+    "detect_oscillation": "._metrics",
+    "dropout_for_overshoot": "._dropout_design",
+    "step_metrics": "._metrics",
+    # optimal
+    "SwitchingCurve": "._optimal",
+    "TimeOptimalResult": "._optimal",
+    "switching_curve": "._optimal",
+    "time_optimal": "._optimal",
+    "time_optimal_feedback": "._optimal",
+    "ChainedResponse": "._quasi_optimal",
+    "DecelerationTrajectory": "._quasi_optimal",
+    "DropoutScan": "._quasi_optimal",
+    "EquivalentSecondOrder": "._quasi_optimal",
+    "OneReversal": "._quasi_optimal",
+    "approximate_deceleration": "._quasi_optimal",
+    "best_dropout": "._quasi_optimal",
+    "curve_distance": "._quasi_optimal",
+    "dropout_scan": "._quasi_optimal",
+    "equivalent_damping": "._quasi_optimal",
+    "one_reversal": "._quasi_optimal",
+    "phase_curve": "._quasi_optimal",
+    "velocity_limit": "._quasi_optimal",
+    # phaseplane
+    "PhasePlane": "._phaseplane",
+    "phase_plane": "._phaseplane",
+    "reciprocal_velocity": "._phaseplane",
+    "traversal_time": "._phaseplane",
+    # Pell's construction (general second-order phase plane)
+    "PellTrajectory": "._pell",
+    "mean_velocity_times": "._pell",
+    "pell_center": "._pell",
+    "pell_step": "._pell",
+    "pell_trajectory": "._pell",
+    # The reproductions and the circuit models are subpackages (their names are not flat here).
+    "hardware": "hardware",  # a subpackage
+    "hopkins": "hopkins",  # a subpackage
+    "ito": "ito",  # a subpackage
+    "report": "report",  # a subpackage
+    # random_input
+    "EQ30": "._keq",
+    "GaussianSpectrum": "._random_process",
+    "HistogramCheck": "._output_density",
+    "KeqEstimate": "._keq_monte_carlo",
+    "KeqTerms": "._keq",
+    "OutputDensity": "._output_density",
+    "RandomLoopResult": "._random_loop",
+    "SampledLoop": "._random_loop",
+    "branch_probability": "._keq",
+    "brown_nilsson_i3": "._spectral",
+    "held_fraction": "._keq",
+    "keq": "._keq",
+    "keq_monte_carlo": "._keq_monte_carlo",
+    "keq_terms": "._keq",
+    "loop_difference": "._random_loop",
+    "output_density": "._output_density",
+    "simulate_random_loop": "._random_loop",
+    "simulate_sampled_loop": "._random_loop",
+    # locus
+    "critical_function": "._locus",
+    "dead_zone_relations": "._locus",
+    "ito_plant": "._locus",
+    "modified_frequency_response": "._locus",
+    "output_fourier_coefficients": "._locus",
+    "relay_first_order": "._locus",
+    "relay_first_order_frequency": "._locus",
+    "saturation_relations": "._locus",
+    "two_switching_relations": "._locus",
+    "COSINE_SUMS": "._locus_series",
+    "SINE_SUMS": "._locus_series",
+    "ito_cosine_sum": "._locus_series",
+    "ito_series_sum": "._locus_series",
+    "ito_sine_sum": "._locus_series",
+    "ModeBoundaries": "._oscillation",
+    "Oscillation": "._oscillation",
+    "Waveform": "._oscillation",
+    "cycle_multipliers": "._oscillation",
+    "dead_zone_mode_boundaries": "._oscillation",
+    "oscillation": "._oscillation",
+    "oscillation_sweep": "._oscillation",
+    "oscillations": "._oscillation",
+    # data
+    "data": "data",  # a subpackage
+}
 
-# --- one block per module; each block extends __all__ ------------------------------------
-# type aliases
-from ._types import Plant  # noqa: E402
+__all__: list[str] = list(_EXPORTS)
 
-__all__ += ["Plant"]
-# elements
-from ._elements import (  # noqa: E402
-    Branch,
-    Element,
-    HysteresisLimiter,
-    Linear,
-    Relay,
-    Saturation,
-    Transition,
-)
 
-__all__ += ["Branch", "Element", "HysteresisLimiter", "Linear", "Relay", "Saturation", "Transition"]
-# elements a user draws: any piecewise-linear characteristic, a hysteresis of two, backlash
-from ._backlash import Backlash  # noqa: E402
-from ._piecewise import Hysteresis, PiecewiseLinear, traced_describing_function  # noqa: E402
+def __getattr__(name: str) -> Any:
+    try:
+        module = _EXPORTS[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    if module == name:  # a subpackage
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value  # later lookups are plain attribute reads
+    return value
 
-__all__ += ["Backlash", "Hysteresis", "PiecewiseLinear", "traced_describing_function"]
-# simulate
-from ._simulate import (  # noqa: E402
-    ChatteringError,
-    DivergenceError,
-    Event,
-    Response,
-    Segment,
-    SwitchLimitError,
-    simulate,
-)
 
-__all__ += [
-    "ChatteringError",
-    "DivergenceError",
-    "Event",
-    "Response",
-    "Segment",
-    "SwitchLimitError",
-    "simulate",
-]
-# metrics
-from ._dropout_design import dropout_for_overshoot  # noqa: E402
-from ._metrics import (  # noqa: E402
-    ResponseBase,
-    SteadyOscillation,
-    StepMetrics,
-    detect_oscillation,
-    step_metrics,
-)
-from ._response import ResponseLike  # noqa: E402
-
-__all__ += [
-    "ResponseBase",
-    "ResponseLike",
-    "SteadyOscillation",
-    "StepMetrics",
-    "detect_oscillation",
-    "dropout_for_overshoot",
-    "step_metrics",
-]
-# optimal
-from ._optimal import (  # noqa: E402
-    SwitchingCurve,
-    TimeOptimalResult,
-    switching_curve,
-    time_optimal,
-    time_optimal_feedback,
-)
-from ._quasi_optimal import (  # noqa: E402
-    ChainedResponse,
-    DecelerationTrajectory,
-    DropoutScan,
-    EquivalentSecondOrder,
-    OneReversal,
-    approximate_deceleration,
-    best_dropout,
-    curve_distance,
-    dropout_scan,
-    equivalent_damping,
-    one_reversal,
-    phase_curve,
-    velocity_limit,
-)
-
-__all__ += [
-    "SwitchingCurve",
-    "TimeOptimalResult",
-    "switching_curve",
-    "time_optimal",
-    "time_optimal_feedback",
-    "ChainedResponse",
-    "DecelerationTrajectory",
-    "DropoutScan",
-    "EquivalentSecondOrder",
-    "OneReversal",
-    "approximate_deceleration",
-    "best_dropout",
-    "curve_distance",
-    "dropout_scan",
-    "equivalent_damping",
-    "one_reversal",
-    "phase_curve",
-    "velocity_limit",
-]
-# phaseplane
-from ._phaseplane import PhasePlane, phase_plane, reciprocal_velocity, traversal_time  # noqa: E402
-
-__all__ += ["PhasePlane", "phase_plane", "reciprocal_velocity", "traversal_time"]
-# Pell's construction (general second-order phase plane)
-from ._pell import (  # noqa: E402
-    PellTrajectory,
-    mean_velocity_times,
-    pell_center,
-    pell_step,
-    pell_trajectory,
-)
-
-__all__ += ["PellTrajectory", "mean_velocity_times", "pell_center", "pell_step", "pell_trajectory"]
-# The reproductions and the circuit models are subpackages (their names are not flat here).
-from . import hardware, hopkins, ito, report  # noqa: E402
-
-__all__ += ["hardware", "hopkins", "ito", "report"]
-# random_input
-from ._keq import (  # noqa: E402
-    EQ30,
-    KeqTerms,
-    branch_probability,
-    held_fraction,
-    keq,
-    keq_terms,
-)
-from ._keq_monte_carlo import KeqEstimate, keq_monte_carlo  # noqa: E402
-from ._output_density import HistogramCheck, OutputDensity, output_density  # noqa: E402
-from ._random_loop import (  # noqa: E402
-    RandomLoopResult,
-    SampledLoop,
-    loop_difference,
-    simulate_random_loop,
-    simulate_sampled_loop,
-)
-from ._random_process import GaussianSpectrum  # noqa: E402
-from ._spectral import brown_nilsson_i3  # noqa: E402
-
-__all__ += [
-    "EQ30",
-    "GaussianSpectrum",
-    "HistogramCheck",
-    "KeqEstimate",
-    "KeqTerms",
-    "OutputDensity",
-    "RandomLoopResult",
-    "SampledLoop",
-    "branch_probability",
-    "brown_nilsson_i3",
-    "held_fraction",
-    "keq",
-    "keq_monte_carlo",
-    "keq_terms",
-    "loop_difference",
-    "output_density",
-    "simulate_random_loop",
-    "simulate_sampled_loop",
-]
-# locus
-from ._locus import (  # noqa: E402
-    critical_function,
-    dead_zone_relations,
-    ito_plant,
-    modified_frequency_response,
-    output_fourier_coefficients,
-    relay_first_order,
-    relay_first_order_frequency,
-    saturation_relations,
-    two_switching_relations,
-)
-from ._locus_series import (  # noqa: E402
-    COSINE_SUMS,
-    SINE_SUMS,
-    ito_cosine_sum,
-    ito_series_sum,
-    ito_sine_sum,
-)
-from ._oscillation import (  # noqa: E402
-    ModeBoundaries,
-    Oscillation,
-    Waveform,
-    cycle_multipliers,
-    dead_zone_mode_boundaries,
-    oscillation,
-    oscillation_sweep,
-    oscillations,
-)
-
-__all__ += [
-    "critical_function",
-    "dead_zone_relations",
-    "ito_plant",
-    "modified_frequency_response",
-    "output_fourier_coefficients",
-    "relay_first_order",
-    "relay_first_order_frequency",
-    "saturation_relations",
-    "two_switching_relations",
-    "COSINE_SUMS",
-    "SINE_SUMS",
-    "ito_cosine_sum",
-    "ito_series_sum",
-    "ito_sine_sum",
-    "ModeBoundaries",
-    "Oscillation",
-    "Waveform",
-    "cycle_multipliers",
-    "dead_zone_mode_boundaries",
-    "oscillation",
-    "oscillation_sweep",
-    "oscillations",
-]
-# data
-from . import data  # noqa: E402
-
-__all__ += ["data"]
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
