@@ -969,20 +969,38 @@ class _SeriesKernels:
         self.ss = ss
         self.n = np.arange(1, nharm + 1, dtype=float)
 
+    #: The sums over the distinct (lam, x) pairs are read from one table of matrix products
+    #: when that table has at most this many entries per requested point (a scan grid: lam
+    #: along one axis, x along the other); scattered points are summed point by point.
+    table_ratio = 2.0
+
     def many(self, lam: np.ndarray, *xs: np.ndarray) -> list[tuple[np.ndarray, ...]]:
+        """``(SR, SI, dSR)`` for each ``x``: sum_n Re G(jn lam) sin(n x) / n,
+        sum_n Im G(jn lam) cos(n x) / n and sum_n Re G(jn lam) cos(n x), n = 1..nharm."""
         shape = np.broadcast_shapes(np.shape(lam), *(np.shape(x) for x in xs))
         w = np.broadcast_to(lam, shape).reshape(-1)
         uniq, inv = np.unique(w, return_inverse=True)
         G = _gain_curve(self.ss, (uniq[:, None] * self.n[None, :]).reshape(-1)).reshape(
             uniq.size, -1
         )
-        re, im = G.real[inv], G.imag[inv]
+        re, im = G.real, G.imag
         out = []
         for x in xs:
-            xf = np.broadcast_to(x, shape).reshape(-1)[:, None] * self.n[None, :]
-            SR = np.sum(re * np.sin(xf) / self.n, axis=1).reshape(shape)
-            SI = np.sum(im * np.cos(xf) / self.n, axis=1).reshape(shape)
-            dSR = np.sum(re * np.cos(xf), axis=1).reshape(shape)
+            xv = np.broadcast_to(x, shape).reshape(-1)
+            xu, xinv = np.unique(xv, return_inverse=True)
+            if uniq.size * xu.size <= self.table_ratio * max(xv.size, 1):
+                # each sum is a matrix product over n: (lam values x n) @ (n x x values)
+                nx = xu[:, None] * self.n[None, :]
+                s, c = np.sin(nx).T, np.cos(nx).T
+                SR = ((re / self.n) @ s)[inv, xinv].reshape(shape)
+                SI = ((im / self.n) @ c)[inv, xinv].reshape(shape)
+                dSR = (re @ c)[inv, xinv].reshape(shape)
+            else:
+                xf = xv[:, None] * self.n[None, :]
+                rp, ip = re[inv], im[inv]
+                SR = np.sum(rp * np.sin(xf) / self.n, axis=1).reshape(shape)
+                SI = np.sum(ip * np.cos(xf) / self.n, axis=1).reshape(shape)
+                dSR = np.sum(rp * np.cos(xf), axis=1).reshape(shape)
             out.append((SR, SI, dSR))
         return out
 
