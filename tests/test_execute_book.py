@@ -101,10 +101,13 @@ def outputs(eb, name):
     return "".join(o.get("text", "") for c in nb.cells for o in c.get("outputs", []))
 
 
-def test_runs_once_then_reuses_and_re_runs_on_a_source_change(eb):
+# Each kernel start costs most of a second of CPU: the scenarios that share a set-up follow one
+# another in one project (two tests, ten kernels) instead of each starting from scratch.
+def test_runs_once_then_reuses_and_re_runs_on_a_source_or_code_change(eb):
     # (Only here does the chapter import matplotlib: each kernel start costs a second of CPU.)
     add_cell(eb, "import matplotlib\nprint(matplotlib.get_backend())")
     assert statuses(run(eb)) == {"chapter": "executed", "claims": "executed"}
+    assert claims_ran_after_the_chapter(eb.log)
     assert "matplotlib_inline" in outputs(eb, "chapter")  # figures show in the kernels
     assert "['1']" in outputs(eb, "claims")
     # nothing changed: nothing runs
@@ -114,16 +117,13 @@ def test_runs_once_then_reuses_and_re_runs_on_a_source_change(eb):
     assert statuses(run(eb)) == {"chapter": "executed", "claims": "executed"}
     assert "['2']" in outputs(eb, "claims")
     assert any("src/, data/ or constraints.txt changed" in m for m in eb.log)
-
-
-def test_a_code_change_re_runs_that_notebook_and_then_the_claims_page(eb):
-    run(eb)
-    assert claims_ran_after_the_chapter(eb.log)
-    # A dropped claim does not linger: the chapter's old verdicts go before it runs again.
+    # A code change re-runs that notebook and then the claims page. A dropped claim does not
+    # linger: the chapter's old verdicts go before it runs again.
     (eb.CLAIMS / "stale.json").write_text(json.dumps({"section": "chapter#old", "value": "9"}))
     eb._save_state(inputs=eb.inputs_digest(), claims=eb.claims_digest())
     nb = eb._read(eb.BOOK / "chapter.ipynb")
     nb.cells[0].source = nb.cells[0].source.replace("value = (", "value = '3' or (")
+    nb.cells = nb.cells[:1]  # (and the matplotlib cell goes: one import fewer)
     nbformat.write(nb, eb.BOOK / "chapter.ipynb")
     eb.log.clear()
     assert statuses(run(eb)) == {"chapter": "executed", "claims": "executed"}
@@ -132,16 +132,17 @@ def test_a_code_change_re_runs_that_notebook_and_then_the_claims_page(eb):
     assert "['3']" in outputs(eb, "claims")  # the claims page saw the new verdict only
 
 
-def test_a_failing_cell_fails_and_is_not_cached(eb):
+def test_a_failing_cell_or_stderr_output_fails_and_is_not_cached(eb):
     add_cell(eb, "assert 1 == 2, 'the comparison fails'")
     results = run(eb)
     assert results["chapter"].status == "failed"
     assert "the comparison fails" in eb.report(results)
     assert statuses(run(eb))["chapter"] == "failed"  # executed again, not taken from the cache
-
-
-def test_stderr_output_fails(eb):
-    add_cell(eb, "import sys; print('careful', file=sys.stderr)")
+    # output to stderr fails the notebook too (the failing cell replaced by one that writes there)
+    nb = eb._read(eb.BOOK / "chapter.ipynb")
+    nb.cells[-1].source = "import sys; print('careful', file=sys.stderr)"
+    nbformat.write(nb, eb.BOOK / "chapter.ipynb")
     results = run(eb)
     assert results["chapter"].status == "failed"
-    assert "wrote to stderr" in eb.report(results)
+    report = eb.report(results)
+    assert "wrote to stderr" in report and "the comparison fails" not in report
