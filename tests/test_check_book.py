@@ -86,6 +86,9 @@ SITE = {
         + "</pre></div></div><p>Short.</p>"
     ),
 }
+# A page the check does not know (neither a chapter nor another page): reported as such. It is
+# planted in the same site, so the one browser of the module fixture checks it too.
+UNCLASSIFIED = {"mystery": page("<p>Hi.</p>")}
 CHAPTERS = ("chapter_ok", "chapter_nofig", "chapter_nocaption", "chapter_code_wall")
 EXPECTED = {
     "raw_tex": "raw TeX in prose",
@@ -108,7 +111,7 @@ def reports(tmp_path_factory):
     root = tmp_path_factory.mktemp("site")
     (root / "_images").mkdir()
     (root / "_images" / "plot.png").write_bytes(PNG)
-    for name, html in SITE.items():
+    for name, html in (SITE | UNCLASSIFIED).items():
         (root / f"{name}.html").write_text(html)
     others = tuple(n for n in SITE if n not in CHAPTERS)
     reps = check_book.check_site(root, chapters=CHAPTERS, others=others, log=lambda s: None)
@@ -116,7 +119,7 @@ def reports(tmp_path_factory):
 
 
 def test_every_page_is_checked(reports):
-    assert set(reports) == set(SITE)
+    assert set(reports) == set(SITE) | set(UNCLASSIFIED)
 
 
 @pytest.mark.parametrize("name", ["index", "chapter_ok"])
@@ -147,12 +150,7 @@ def test_wide_body_is_caught_on_a_phone_only(reports):
     assert "[390 px]" in text and "[1280 px]" not in text
 
 
-def test_unclassified_page_fails(tmp_path):
-    (tmp_path / "index.html").write_text(SITE["index"].replace("chapter_ok.html#result", "#top"))
-    (tmp_path / "mystery.html").write_text(page("<p>Hi.</p>"))
-    reps = {
-        r.name: r
-        for r in check_book.check_site(tmp_path, chapters=(), others=("index",), log=lambda s: None)
-    }
-    assert reps["index"].ok, check_book.format_report(reps["index"])
-    assert "neither a chapter" in reps["mystery"].failures[0]
+def test_unclassified_page_fails(reports):
+    assert reports["index"].ok, check_book.format_report(reports["index"])
+    assert reports["mystery"].kind == "unclassified"
+    assert "neither a chapter" in reports["mystery"].failures[0]
