@@ -42,16 +42,28 @@ angle = st.floats(min_value=0.0, max_value=2 * PI)
 
 
 # --------------------------------------------------------------------------------- Appendix II
+def _int_power(x, p):
+    """``x**p`` for a small integer ``p`` by multiplications (numpy's float power is slow)."""
+    if p < 0:
+        return 1.0 / _int_power(x, -p)
+    out = np.ones_like(x) if p == 0 else x
+    for _ in range(p - 1):
+        out = out * x
+    return out
+
+
 def _series_reference(kind, j, k, lam, alpha):
     """Direct sum with enough terms for its bound to matter, plus a rounding allowance."""
     N = int(min(2_000_000, max(20_000, 3000 / lam)))
     v, b = ito_series_sum(kind, j, k, lam, alpha, nterms=N)
     n = np.arange(1, N + 1, dtype=float)
     trig = np.cos if kind == "cos" else np.sin
-    absum = float(np.sum(np.abs(n**j * trig(n * alpha) / (1 + (n * lam) ** 2) ** k)))
+    nlam = n * lam
+    mag = _int_power(n, j) / _int_power(1.0 + nlam * nlam, k)  # n^j / (1 + n^2 lam^2)^k
+    absum = float(np.sum(np.abs(mag * trig(n * alpha))))
     # the angle itself is rounded (e.g. float(2 pi) is read as 2 pi by the closed form):
     # allow |dS/dalpha| times the rounding of alpha
-    dsum = float(np.sum(n ** (j + 1) / (1 + (n * lam) ** 2) ** k))
+    dsum = float(np.sum(mag * n))
     # pairwise summation of N terms: rounding below ~ 1e-14 of the sum of magnitudes
     return float(v), float(b) + 1e-14 * absum + 4.5e-16 * abs(alpha) * dsum + 1e-15
 
