@@ -35,6 +35,22 @@ def _kick(plant):
     return np.r_[KICK, np.zeros(n - 2)]
 
 
+_MEMO: dict = {}
+
+
+def _once(fn, plant, element, **kw):
+    """``fn(plant, element, **kw)`` (``oscillation`` or ``oscillations``), computed once here.
+
+    Several tests read the same cycles (the limping cycles, the two cycles of 4/(1+s)^3); the
+    results are frozen dataclasses that no test modifies, so sharing them changes only the time.
+    """
+    key = (fn.__name__, tuple(plant.num[0][0]), tuple(plant.den[0][0]), repr(element),
+           tuple(sorted((k, repr(v)) for k, v in kw.items())))  # fmt: skip
+    if key not in _MEMO:
+        _MEMO[key] = fn(plant, element, **kw)
+    return _MEMO[key]
+
+
 def _agree(a, b, rtol=1e-8):
     assert a.mode == b.mode, (a, b)
     assert a.frequency == pytest.approx(b.frequency, rel=rtol)
@@ -88,7 +104,7 @@ def test_case1_no_oscillation_when_levels_unreachable():
          "integrator", "third-order"],
 )  # fmt: skip
 def test_locus_equals_exact_simulation(plant, element, r):
-    loc = oscillation(plant, element, r=r)
+    loc = _once(oscillation, plant, element, r=r)
     sim = oscillation(plant, element, r=r, method="simulation", x0=_kick(plant))
     _agree(loc, sim)
     assert loc.stable is True
@@ -96,16 +112,16 @@ def test_locus_equals_exact_simulation(plant, element, r):
 
 
 def test_locus_against_solve_ivp():
-    loc = oscillation(G_NMP, Relay(1.0, deadzone=0.2), r=0.35)
+    loc = _once(oscillation, G_NMP, Relay(1.0, deadzone=0.2), r=0.35)
     ivp = simulate_ivp(G_NMP, Relay(1.0, deadzone=0.2), r=0.35, t_end=80.0, x0=KICK)
     times = np.array([e.time for e in ivp.events if e.source == "off" and e.target == "plus"])
     assert 2 * PI / np.diff(times)[-1] == pytest.approx(loc.frequency, rel=1e-7)
 
 
 def test_limping_mode_and_its_waveform():
-    loc = oscillation(G_NMP, Relay(1.0, deadzone=0.2), r=0.9)
+    loc = _once(oscillation, G_NMP, Relay(1.0, deadzone=0.2), r=0.9)
     assert loc.mode == "limping" and set(loc.branches) == {"plus", "off"}
-    neg = oscillation(G_NMP, Relay(1.0, deadzone=0.2), r=-0.9)
+    neg = _once(oscillation, G_NMP, Relay(1.0, deadzone=0.2), r=-0.9)
     assert neg.mode == "limping" and set(neg.branches) == {"minus", "off"}
     assert neg.frequency == pytest.approx(loc.frequency, rel=1e-10)
 
@@ -141,7 +157,7 @@ def test_unstable_small_dead_zone_cycle_is_reported_and_repels():
     # describing function predicts)
     plant = control.tf([4.0], [1.0, 3.0, 3.0, 1.0])
     el = Relay(1.0, deadzone=0.3)
-    found = oscillations(plant, el)
+    found = _once(oscillations, plant, el)
     unstable = [o for o in found if not o.stable]
     stable = [o for o in found if o.stable]
     assert len(unstable) == 1 and len(stable) == 1
@@ -149,7 +165,7 @@ def test_unstable_small_dead_zone_cycle_is_reported_and_repels():
     assert np.max(np.abs(u.multipliers)) > 1
     assert u.amplitude < stable[0].amplitude
     # default answer: the stable one, with the unstable one named in the note
-    pick = oscillation(plant, el)
+    pick = _once(oscillation, plant, el)
     assert pick.stable and "unstable" in pick.note
     # a start slightly inside the unstable cycle decays to rest, slightly outside grows to the
     # stable one
@@ -163,11 +179,11 @@ def test_unstable_small_dead_zone_cycle_is_reported_and_repels():
 def test_coexisting_cycles_are_all_returned_not_only_named_in_the_note():
     plant = control.tf([4.0], [1.0, 3.0, 3.0, 1.0])
     el = Relay(1.0, deadzone=0.3)
-    pick = oscillation(plant, el)
+    pick = _once(oscillation, plant, el)
     assert pick.sustained and not pick.note.startswith("UNSTABLE")
     assert len(pick.others) == 1 and pick.others[0].stable is False
     assert [o.stable for o in pick.all_cycles] == [True, False]
-    found = oscillations(plant, el)
+    found = _once(oscillations, plant, el)
     assert {o.frequency for o in pick.all_cycles} == {o.frequency for o in found}
 
 
@@ -188,7 +204,7 @@ def test_only_an_unstable_cycle_is_flagged_never_a_sustained_oscillation(method)
 def test_waveforms_true_and_assumed():
     # relay: the exact waveform crosses the switching levels at the switchings
     el = Relay(1.0, hysteresis=0.2)
-    osc = oscillation(G_NMP, el, r=0.3)
+    osc = _once(oscillation, G_NMP, el, r=0.3)
     w = osc.waveform(G_NMP, el, r=0.3, npts=512)
     assert w.saturated_fraction == 1.0 and not w.assumed
     assert w.e[0] == pytest.approx(0.2, abs=1e-9)  # first switching: on at e = +delta
