@@ -65,10 +65,17 @@ def test_judge_checks_and_combine():
     assert combine([Verdict.PARTLY]) is Verdict.PARTLY
 
 
+def _dyadic(x: float) -> float:
+    """``x`` rounded to a multiple of 2**-20: then ``t + shift - t == shift`` exactly for the
+    values and shifts below, so one shift gives every entry the same deviation (with arbitrary
+    floats, rounding in ``t + shift`` can put one entry a hair above ``tol`` and another on it)."""
+    return round(x * 2.0**20) / 2.0**20
+
+
 @given(
-    st.lists(st.floats(-1e3, 1e3), min_size=1, max_size=8),
+    st.lists(st.floats(-1e3, 1e3).map(_dyadic), min_size=1, max_size=8),
     st.floats(1e-6, 10.0),
-    st.floats(-20.0, 20.0),
+    st.floats(-20.0, 20.0).map(_dyadic),
 )
 def test_verdict_follows_the_deviation(values, tol, shift):
     t = np.array(values)
