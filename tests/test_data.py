@@ -423,6 +423,12 @@ def data_copy(tmp_path, monkeypatch):
     return dst
 
 
+def _validate_resource(root: Path, name: str):
+    """frictionless on the one corrupted table of the package (the whole package's validity is
+    test_frictionless_validates_package's; a table alone is a fifth of the CPU)."""
+    return frictionless.validate(str(root / "datapackage.json"), resource_name=name)
+
+
 def _rewrite(path: Path, edit) -> None:
     with open(path, encoding="utf-8", newline="") as fh:
         rows = list(csv.reader(fh))
@@ -453,8 +459,8 @@ def test_non_numeric_cell_is_detected(data_copy, bad):
     _rewrite(path, edit)
     with pytest.raises(ValueError, match=r"table05\.csv, row 3 \(line 4\), column 'e_over_e0'"):
         data.load_table("hopkins1964", 5)
-    report = frictionless.validate(str(data_copy / "datapackage.json"))
     if bad != "nan":  # frictionless itself reads "nan" as a number; our loader does not
+        report = _validate_resource(data_copy, "hopkins1964-table05")
         assert not report.valid
         assert "type-error" in [e[0] for e in report.flatten(["type"])]
 
@@ -464,7 +470,7 @@ def test_dropped_row_is_detected(data_copy):
     _rewrite(path, lambda rows: rows[:3] + rows[4:])
     with pytest.raises(ValueError, match=r"table19\.csv: 5 data rows, .*stats\.rows says 6"):
         data.load_table("hopkins1964", 19)
-    report = frictionless.validate(str(data_copy / "datapackage.json"))
+    report = _validate_resource(data_copy, "hopkins1964-table19")
     assert not report.valid
     assert "row-count" in [e[0] for e in report.flatten(["type"])]
 
