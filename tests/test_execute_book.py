@@ -102,7 +102,7 @@ def outputs(eb, name):
 
 
 # Each kernel start costs most of a second of CPU: the scenarios that share a set-up follow one
-# another in one project (two tests, ten kernels) instead of each starting from scratch.
+# another in one project (two tests, nine kernels) instead of each starting from scratch.
 def test_runs_once_then_reuses_and_re_runs_on_a_source_or_code_change(eb):
     # (Only here does the chapter import matplotlib: each kernel start costs a second of CPU.)
     add_cell(eb, "import matplotlib\nprint(matplotlib.get_backend())")
@@ -133,6 +133,11 @@ def test_runs_once_then_reuses_and_re_runs_on_a_source_or_code_change(eb):
 
 
 def test_a_failing_cell_or_stderr_output_fails_and_is_not_cached(eb):
+    # The chapter alone: the claims page has no part in this (one kernel start fewer).
+    (eb.BOOK / "_toc.yml").write_text(
+        "format: jb-book\nroot: intro\nchapters:\n  - file: chapter\n"
+    )
+    (eb.BOOK / "claims.ipynb").unlink()
     add_cell(eb, "assert 1 == 2, 'the comparison fails'")
     results = run(eb)
     assert results["chapter"].status == "failed"
