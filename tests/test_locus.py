@@ -190,7 +190,8 @@ def test_sums_accept_any_finite_angle_periodic_and_even_or_odd(kind, jk, x, alph
     shifted = alpha + 2 * PI * m
     # allowance: the rounding of the reduced angle (mod 2 pi) times |d sum / d alpha|
     n = np.arange(1, 200_001, dtype=float)
-    slope = float(np.sum(n ** (jk[0] + 1) / (1 + (n * lam) ** 2) ** jk[1]))
+    nlam = n * lam
+    slope = float(np.sum(_int_power(n, jk[0] + 1) / _int_power(1.0 + nlam * nlam, jk[1])))
     tol = 1e-13 * (1 + abs(base)) + 4 * np.spacing(abs(shifted) + 2 * PI) * slope
     assert float(fn(*jk, lam, shifted)) == pytest.approx(base, abs=tol)
     assert float(fn(*jk, lam, -alpha)) == pytest.approx(sign * base, abs=tol)
