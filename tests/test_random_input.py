@@ -632,6 +632,33 @@ def test_chain_sampler_equals_sample(kind):
         sp._chain_sampler(1, 0.01)
 
 
+@pytest.mark.parametrize("kind", ["second_order", "gaussian", "band_limited"])
+def test_chain_sampler_is_the_real_part_of_the_complex_fft(kind):
+    # the real FFT of the single-chain sampler against the complex FFT it replaces (the first
+    # realisation of the pair sample draws): the same normal vectors, the real part of
+    # fft(scale * (a + 1j b)), to rounding; and against a direct sum at a few instants
+    from nlservo._random_process import _real_part_of_fft
+
+    sp = GaussianSpectrum(kind, 0.8, 0.6)
+    n = 3001
+    smp = sp._chain_sampler(n, 0.01)
+    x = smp(np.random.default_rng(9)).copy()
+    g = np.random.default_rng(9)
+    a, b = g.standard_normal(smp.m), g.standard_normal(smp.m)
+    ref = np.fft.fft(smp.scale * a + 1j * (smp.scale * b)).real[:n]
+    np.testing.assert_allclose(x, ref, rtol=0, atol=1e-14 * np.sqrt(smp.m) * np.abs(ref).max())
+    assert np.std(x) > 0.3  # a realisation of rms 0.6, not a degenerate one
+    j = np.arange(smp.m)
+    for k in (0, 1, 777, n - 1):
+        th = 2 * np.pi * (j * k % smp.m) / smp.m
+        direct = np.sum(smp.scale * a * np.cos(th) + smp.scale * b * np.sin(th))
+        assert abs(x[k] - direct) < 1e-12
+    # no symmetry of the inputs is assumed: random p, q of an even length
+    p, q = g.standard_normal(10), g.standard_normal(10)
+    got = _real_part_of_fft(p, q, 6, np.empty(6, dtype=complex))
+    np.testing.assert_allclose(got, np.fft.fft(p + 1j * q).real[:6], rtol=0, atol=1e-13)
+
+
 # --------------------------------------------------------------------------- sampled element
 def test_sampling_correction_matches_the_sampled_element():
     """Siegmund's barrier shift predicts the held fraction of the element sampled every dt."""

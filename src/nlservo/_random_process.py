@@ -197,7 +197,7 @@ class GaussianSpectrum:
 
         ``s = sp._chain_sampler(n, dt); s(rng)`` returns bit for bit
         ``sp.sample(n, dt, seed=rng)`` (the same generator calls in the same order); the result
-        is a work array, overwritten by the next call.
+        may share memory with the sampler's work arrays (use it before the next call).
         """
         n = _count("n", n, minimum=2)
         return _ChainSampler(self, n, self.check_step(dt))
@@ -214,6 +214,8 @@ class GaussianSpectrum:
         return _circulant_eigenvalues(self, n, dt)
 
     def _sample_fft(self, n: int, dt: float, k: int, rng: np.random.Generator) -> np.ndarray:
+        if k == 1:  # one realisation: the real part only, by the sampler of single chains
+            return self._chain_sampler(n, dt)(rng)[None, :].copy()
         lam = self._eigenvalues(n, dt)
         m = lam.size
         scale = np.sqrt(lam / m)
@@ -237,40 +239,75 @@ class GaussianSpectrum:
 class _ChainSampler:
     """One realisation at a time, as :meth:`GaussianSpectrum.sample` with ``n_chains=None``.
 
-    ``sample`` draws a pair of realisations by one complex FFT and returns the real part; here
-    the two normal vectors are drawn into one work array and scaled straight into the real and
-    imaginary parts of the FFT input (``scale * (a + 1j b)`` has exactly those parts: the
-    cross terms are products with zero), and the FFT writes into a work array. The many large
-    temporaries of a call (page faults on every fresh allocation) are what this saves.
+    A realisation of the smooth shapes is ``Re(fft(scale * (a + 1j b)))[:n]`` with ``a``, ``b``
+    two normal vectors drawn in that order (the first of the pair that :meth:`sample` draws by
+    one complex FFT). Only the real part is kept, so it is computed by one real FFT of the same
+    length, half the work of the complex one (:func:`_real_part_of_fft`); the normal vectors
+    are drawn into work arrays (the many large temporaries of a call, page faults on every
+    fresh allocation, are what this saves).
     """
 
     def __init__(self, sp: GaussianSpectrum, n: int, dt: float) -> None:
         self.sp, self.n, self.dt = sp, n, dt
-        self.out = np.empty(n)
         if sp.kind == "first_order":
             self.a = math.exp(-sp.bandwidth * dt)
             self.c = sp.sigma * math.sqrt(-math.expm1(-2 * sp.bandwidth * dt))
+            self.w = np.empty(n)
         else:
             lam = sp._eigenvalues(n, dt)
             self.m = lam.size
             self.scale = np.sqrt(lam / self.m)
-            self.w = np.empty(self.m)
-            self.z = np.empty(self.m, dtype=complex)
-            self.y = np.empty(self.m, dtype=complex)
+            self.p = np.empty(self.m)
+            self.q = np.empty(self.m)
+            self.half = np.empty(self.m // 2 + 1, dtype=complex)
 
     def __call__(self, rng: np.random.Generator) -> np.ndarray:
         if self.sp.kind == "first_order":
-            w = rng.standard_normal(self.n)
+            w = rng.standard_normal(out=self.w)
             w[1:] *= self.c
             w[0] *= self.sp.sigma  # the stationary initial value
             return scipy.signal.lfilter([1.0], [1.0, -self.a], w)
-        rng.standard_normal(out=self.w)
-        np.multiply(self.scale, self.w, out=self.z.real)
-        rng.standard_normal(out=self.w)
-        np.multiply(self.scale, self.w, out=self.z.imag)
-        np.fft.fft(self.z, out=self.y)
-        np.copyto(self.out, self.y.real[: self.n])
-        return self.out
+        rng.standard_normal(out=self.p)
+        np.multiply(self.scale, self.p, out=self.p)
+        rng.standard_normal(out=self.q)
+        np.multiply(self.scale, self.q, out=self.q)
+        return _real_part_of_fft(self.p, self.q, self.n, self.half)
+
+
+def _real_part_of_fft(p: np.ndarray, q: np.ndarray, n: int, half: np.ndarray) -> np.ndarray:
+    """``Re(np.fft.fft(p + 1j q))[:n]`` for real ``p``, ``q`` of even length ``m >= 2 (n - 1)``.
+
+    With ``theta = 2 pi j k / m`` the real part is ``sum_j p_j cos(theta) + q_j sin(theta)``;
+    pairing ``j`` with ``m - j`` (``cos`` even, ``sin`` odd in ``j``) makes it
+    ``c_0 + c_h (-1)^k + 2 Re sum_(0<j<h) c_j exp(i theta)`` (``h = m/2``) with
+    ``c_j = (p_j + p_(m-j)) / 2 + 1j (q_(m-j) - q_j) / 2``, ``c_0 = p_0``, ``c_h = p_h``: the
+    unscaled inverse real FFT of ``c`` (no symmetry of ``p`` or ``q`` is assumed). ``half`` is
+    a complex work array of ``h + 1`` entries.
+
+    Parameters
+    ----------
+    p, q : ndarray
+        Real and imaginary parts of the FFT input (length ``m``, even).
+    n : int
+        Number of leading outputs returned (``n - 1 <= m / 2``).
+    half : ndarray
+        Complex work array of length ``m // 2 + 1`` (overwritten).
+
+    Returns
+    -------
+    ndarray
+        ``n`` real values (a view of a fresh array).
+    """
+    m = p.size
+    h = m // 2
+    re, im = half.real, half.imag
+    re[0], re[h] = p[0], p[h]
+    np.add(p[1:h], p[m - 1 : h : -1], out=re[1:h])
+    re[1:h] *= 0.5
+    im[0] = im[h] = 0.0
+    np.subtract(q[m - 1 : h : -1], q[1:h], out=im[1:h])
+    im[1:h] *= 0.5
+    return scipy.fft.irfft(half, n=m, norm="forward")[:n]
 
 
 @functools.lru_cache(maxsize=16)
