@@ -739,11 +739,11 @@ def _run_loops(
     pick = int(unit[0]) if unit.size == 1 and C[unit[0]] == 1.0 else None
     disc = [_discretise(ss.A, ss.B, dt) for ss, _, _ in runs]
     disc2 = [_discretise(ss.A, ss.B, 2 * dt) for ss, _, _ in runs]
-    # per-run Phi.T as F-ordered slices (the layout of a single run's Phi.T), Gam by column
-    PhiT = np.stack([P for P, _ in disc])[:, None].transpose(0, 1, 3, 2)
-    PhiT2 = np.stack([P for P, _ in disc2])[:, None].transpose(0, 1, 3, 2)
-    Gam = [np.array([G[j] for _, G in disc])[:, None, None] for j in range(n_x)]
-    Gam2 = [np.array([G[j] for _, G in disc2])[:, None, None] for j in range(n_x)]
+    # the transition's entries per run, shaped to broadcast over (run, element, chain)
+    Phi = np.stack([P for P, _ in disc])[:, None, None]
+    Phi2 = np.stack([P for P, _ in disc2])[:, None, None]
+    Gam = np.stack([G for _, G in disc])[:, None, None]
+    Gam2 = np.stack([G for _, G in disc2])[:, None, None]
     t_thr, table, gains, offs, first = _union_tables(elements)
     names = [list(el.branches) for el in elements]
     bands = [
@@ -776,9 +776,9 @@ def _run_loops(
 
     t_pos = _search_thresholds(t_thr)
     flat, ncol = table.ravel(), table.shape[1]  # the merged table, indexed state * ncol + position
-    # x[z, j] holds run z's chains for element j: every matmul is, slice by slice, the (k, n)
-    # product of a single run (bit for bit) and the elementwise steps are shared
-    x = x2 = np.zeros((0, m, k, n_x))  # the started runs
+    # the plant state by component: x[i][z, j] holds state i of run z's chains for element j;
+    # every step is elementwise (each chain's arithmetic does not depend on what is stacked)
+    x = x2 = [np.zeros((0, m, k)) for _ in range(n_x)]  # the started runs
     code = code2 = np.zeros((0, m, k), dtype=np.intp)
     a = 0
     starts: dict[int, list[int]] = {}
@@ -813,30 +813,27 @@ def _run_loops(
             g = g0_chunk + gi
             new = starts.get(g)
             if new is not None:  # runs starting now, from rest
-                rest = np.zeros((len(new), m, k, n_x))
-                x, x2 = np.concatenate([x, rest]), np.concatenate([x2, rest])
+                rest = np.zeros((len(new), m, k))
+                x = [np.concatenate([xi, rest]) for xi in x]
+                x2 = [np.concatenate([xi, rest]) for xi in x2]
                 a += len(new)
-                PhiT_a, PhiT2_a = PhiT[:a], PhiT2[:a]
-                Gam_a, Gam2_a = [G[:a] for G in Gam], [G[:a] for G in Gam2]
+                step_a = _entries(Phi[:a], Gam[:a], x[0].shape)
+                step2_a = _entries(Phi2[:a], Gam2[:a], x[0].shape)
             r = r_chunk[gi, :a]
-            e = r - (x @ C if pick is None else x[..., pick])
+            e = r - (x[pick] if pick is not None else _output(C, x))
             if new is not None:
                 code = np.concatenate([code, [initial_codes(e[z]) for z in new]])
             code = flat.take(code * ncol + np.searchsorted(t_pos, e))
-            u = gains[code] * e + offs[code]
-            x = x @ PhiT_a
-            for j in range(n_x):  # += u * Gam by columns: the broadcast product is slow for small n
-                x[..., j] += u * Gam_a[j]
+            u = gains.take(code) * e + offs.take(code)
+            x = _transition(*step_a, x, u)
             coarse_step = halving and g % 2 == 0
             if coarse_step:
-                e2 = r - (x2 @ C if pick is None else x2[..., pick])
+                e2 = r - (x2[pick] if pick is not None else _output(C, x2))
                 if new is not None:
                     code2 = np.concatenate([code2, [initial_codes(e2[z]) for z in new]])
                 code2 = flat.take(code2 * ncol + np.searchsorted(t_pos, e2))
-                u2 = gains[code2] * e2 + offs[code2]
-                x2 = x2 @ PhiT2_a
-                for j in range(n_x):
-                    x2[..., j] += u2 * Gam2_a[j]
+                u2 = gains.take(code2) * e2 + offs.take(code2)
+                x2 = _transition(*step2_a, x2, u2)
             if g >= g0:
                 i = g - g0
                 buf_e[:, :, bi], buf_u[:, :, bi], buf_c[:, :, bi], buf_r[:, bi] = (
@@ -891,6 +888,46 @@ def _run_loops(
     out: list = [None] * R
     for z, res in zip(order, results, strict=True):
         out[z] = res
+    return out
+
+
+def _output(C: np.ndarray, x: list[np.ndarray]) -> np.ndarray:
+    """``C x`` for the state stored by component (``x[i]`` is state ``i`` of every chain)."""
+    y = C[0] * x[0]
+    for j in range(1, len(x)):
+        y += C[j] * x[j]
+    return y
+
+
+def _entries(
+    Phi: np.ndarray, Gam: np.ndarray, shape: tuple[int, ...]
+) -> tuple[list[list[np.ndarray]], list[np.ndarray]]:
+    """The entries ``Phi[..., i, j]`` and ``Gam[..., i]`` (one value per run) spread to arrays
+    of the state's ``shape`` for :func:`_transition` (a product of two arrays of one shape is
+    much faster than a broadcast one; the values are the same)."""
+    n = Gam.shape[-1]
+    P = [[np.broadcast_to(Phi[..., i, j], shape).copy() for j in range(n)] for i in range(n)]
+    return P, [np.broadcast_to(Gam[..., i], shape).copy() for i in range(n)]
+
+
+def _transition(
+    P: list[list[np.ndarray]], G: list[np.ndarray], x: list[np.ndarray], u: np.ndarray
+) -> list[np.ndarray]:
+    """``x+ = Phi x + Gam u`` for the state stored by component, elementwise.
+
+    ``P[i][j]`` and ``G[i]`` (from :func:`_entries`) have the shape of the state; state ``i``
+    is ``sum_j Phi_ij x_j`` summed in the order of ``j``, plus ``Gam_i u`` (the roundings of
+    the matrix product ``Phi @ x`` followed by ``+ Gam * u``).
+    """
+    n = len(x)
+    out = []
+    tmp = np.empty_like(u)
+    for i in range(n):
+        y = P[i][0] * x[0]
+        for j in range(1, n):
+            y += np.multiply(P[i][j], x[j], out=tmp)
+        y += np.multiply(G[i], u, out=tmp)
+        out.append(y)
     return out
 
 
