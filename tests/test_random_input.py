@@ -659,6 +659,20 @@ def test_chain_sampler_is_the_real_part_of_the_complex_fft(kind):
     np.testing.assert_allclose(got, np.fft.fft(p + 1j * q).real[:6], rtol=0, atol=1e-13)
 
 
+def test_scalar_held_probability_equals_the_array_form():
+    # the quadratures' integrand with the barrier constants computed once: the values of
+    # _held_probability_ou, bit for bit, inside the band, at its ends and clipped outside
+    from nlservo._keq import _held_probability_ou, _held_probability_scalar
+
+    for x1, x2 in ((0.24, 1.0), (0.12 / 0.7, 0.5 / 0.7), (0.05, 4.0)):
+        h = _held_probability_scalar(x1, x2)
+        us = np.r_[np.linspace(x1 - 0.1, x2 + 0.1, 57), x1, x2]
+        got = [h(float(u)) for u in us]
+        ref = [float(_held_probability_ou(float(u), x1, x2)) for u in us]
+        assert got == ref
+        assert got[0] == 0.0 and got[-1] == 1.0 and 0.0 < h(0.5 * (x1 + x2)) < 1.0
+
+
 # --------------------------------------------------------------------------- sampled element
 def test_sampling_correction_matches_the_sampled_element():
     """Siegmund's barrier shift predicts the held fraction of the element sampled every dt."""

@@ -37,6 +37,7 @@ The closed loop of V.C (Eqs. 29-38) is in :mod:`nlservo.hopkins` (``rms_error``)
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -355,6 +356,25 @@ def _held_probability_ou(u: np.ndarray | float, x1: float, x2: float) -> np.ndar
     return num / -np.expm1(l1 - l2)
 
 
+def _held_probability_scalar(x1: float, x2: float) -> Callable[[float], float]:
+    """``u -> float(_held_probability_ou(u, x1, x2))`` for one float ``u`` at a time.
+
+    The quadratures over the band evaluate ``h`` at hundreds of points with the same barriers:
+    the barriers' log-scales are computed once here instead of at every point. The arithmetic
+    is the same sequence of the same numpy operations (each on one float), so the values are
+    those of :func:`_held_probability_ou`.
+    """
+    l1, l2 = _log_scale(x1), _log_scale(x2)
+    off = np.exp(l1 - l2)
+    den = -np.expm1(l1 - l2)
+
+    def h(u: float) -> float:
+        u = x1 if u < x1 else x2 if u > x2 else u
+        return float((np.exp(_log_scale(u) - l2) - off) / den)
+
+    return h
+
+
 def branch_probability(
     element: HysteresisLimiter,
     sigma: float,
@@ -465,9 +485,8 @@ def held_fraction(
     b1, b2 = _held_barriers(x1, x2, split, sampling_step, "held_fraction")
     if split == "hopkins":
         return KeqTerms.exact(x1, x2).T
-    held, _ = scipy.integrate.quad(
-        lambda u: float(_held_probability_ou(u, b1, b2)) * _phi(u), x1, x2, epsabs=1e-14
-    )
+    h = _held_probability_scalar(b1, b2)
+    held, _ = scipy.integrate.quad(lambda u: h(u) * _phi(u), x1, x2, epsabs=1e-14)
     return held / (_Phi(x2) - _Phi(x1))
 
 
@@ -512,8 +531,9 @@ def _compensated_ratio_sq(x1: float, x2: float) -> float:
 
 def _band_held_excess(x1: float, x2: float, b1: float, b2: float) -> float:
     """2 int_x1^x2 h(u) (x2^2 - u^2) phi(u) du for the first-order split (h's barriers b1, b2)."""
+    h = _held_probability_scalar(b1, b2)
     val, _ = scipy.integrate.quad(
-        lambda u: float(_held_probability_ou(u, b1, b2)) * (x2 * x2 - u * u) * _phi(u),
+        lambda u: h(u) * (x2 * x2 - u * u) * _phi(u),
         x1,
         x2,
         epsabs=1e-13,

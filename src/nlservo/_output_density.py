@@ -24,6 +24,7 @@ from ._keq import (
     KeqTerms,
     _held_barriers,
     _held_probability_ou,
+    _held_probability_scalar,
     _hopkins_element,
     _Phi,
     _phi,
@@ -339,9 +340,8 @@ def output_density(
     if split == "hopkins":
         up, low = terms.T * terms.X, terms.R * terms.Z
         return OutputDensity(s, el.level, el.dropout, 1.0, split, up, low, terms.T)
-    held, _ = scipy.integrate.quad(
-        lambda u: float(_held_probability_ou(u, b1, b2)) * _phi(u), x1, x2, epsabs=1e-14
-    )
+    h = _held_probability_scalar(b1, b2)
+    held, _ = scipy.integrate.quad(lambda u: h(u) * _phi(u), x1, x2, epsabs=1e-14)
     return OutputDensity(
         s, el.level, el.dropout, 1.0, split, held, terms.Z, sampling_step=float(sampling_step)
     )
