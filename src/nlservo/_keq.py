@@ -558,6 +558,47 @@ def _keq_scalar(element: Element, s: float, split: str, sampling_step: float = 0
     return math.sqrt(_saturation_ratio_sq(x2) + _band_held_excess(x1, x2, b1, b2))
 
 
+def _keq_grid(element: Element, s: np.ndarray, split: str) -> np.ndarray:
+    """``[_keq_scalar(element, v, split) for v in s]`` for a 1-D array ``s`` of sigma values.
+
+    The closed forms (a linear gain, a saturation, the compensated limiter with Hopkins'
+    split) are evaluated in one pass of array operations: the same operations in the same
+    order as the scalar functions, element by element (the special functions are the same
+    ufuncs; ``math.sqrt`` and ``np.sqrt`` are both correctly rounded), so the values are the
+    same. Other elements and the first-order split (a quadrature per value) use the scalar
+    function.
+    """
+    s = np.asarray(s, dtype=float)
+    if isinstance(element, Linear):
+        return np.full(s.shape, abs(element.gain))
+    if isinstance(element, PiecewiseLinear):
+        return np.array([_keq_scalar(element, float(v), split) for v in s])
+    if isinstance(element, Saturation):
+        return element.slope * np.sqrt(_saturation_ratio_sq_array(element.corner / s))
+    if isinstance(element, HysteresisLimiter) and split == "hopkins":
+        x1, x2 = element.dropout / s, element.level / s
+        Z, Q1 = scipy.special.ndtr(-x2), scipy.special.ndtr(-x1)
+        m = Z / (1.0 - Q1)
+        R, T = 1.0 / (1.0 + m), m / (1.0 + m)
+        sq = 2.0 * (
+            T * _truncated_second_moment_array(x1)
+            + R * _truncated_second_moment_array(x2)
+            + x2 * x2 * (T * Q1 + R * Z)
+        )
+        return np.sqrt(sq)
+    return np.array([_keq_scalar(element, float(v), split) for v in s])
+
+
+def _truncated_second_moment_array(x: np.ndarray) -> np.ndarray:
+    """:func:`_truncated_second_moment` of each entry of ``x``."""
+    return 0.5 * scipy.special.gammainc(1.5, 0.5 * x * x)
+
+
+def _saturation_ratio_sq_array(x2: np.ndarray) -> np.ndarray:
+    """:func:`_saturation_ratio_sq` of each entry of ``x2``."""
+    return 2.0 * _truncated_second_moment_array(x2) + 2.0 * x2 * x2 * scipy.special.ndtr(-x2)
+
+
 def keq(
     element: Element,
     sigma: float | np.ndarray,

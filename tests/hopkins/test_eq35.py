@@ -146,3 +146,29 @@ def test_operating_point():
     assert zeta_least_error(best.keq) == pytest.approx(best.zeta, rel=0.02)
     with pytest.raises(ValueError, match="zeta"):
         operating_point(HL, -1.0)
+
+
+def test_operating_point_grid_residuals_equal_the_scalar_residual():
+    # the bracketing grid of operating_point in one pass of array operations: the values of
+    # the scalar residual sigma - rms_error(keq(sigma), zeta), point by point, bit for bit
+    from nlservo._keq import _keq_grid, _keq_scalar
+    from nlservo.hopkins._eq35 import _residuals
+
+    for sp in (nlservo.EQ30, GaussianSpectrum("first_order", 2.0, 0.8)):
+        grid = sp.sigma * np.geomspace(1e-3, 1e2, 61)
+        for el in (HL, SAT, Saturation(0.3, slope=2.0), nlservo.Linear(0.7)):
+            ks = _keq_grid(el, grid, "hopkins")
+            assert ks.tolist() == [_keq_scalar(el, float(s), "hopkins") for s in grid]
+            for z in (0.1, 1.3, math.inf):
+                got = _residuals(el, grid, z, sp, "hopkins", "closed_form")
+                ref = [
+                    float(s) - rms_error(_keq_scalar(el, float(s), "hopkins"), z, input=sp)
+                    for s in grid
+                ]
+                assert got.tolist() == ref
+                assert np.any(got < 0) and np.any(got > 0)  # the grid brackets a root
+    # the first-order split (a quadrature per value) goes through the scalar function
+    few = np.array([0.3, 0.7, 1.2])
+    assert _keq_grid(HL, few, "first_order").tolist() == [
+        _keq_scalar(HL, float(s), "first_order") for s in few
+    ]

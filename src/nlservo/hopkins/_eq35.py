@@ -22,6 +22,7 @@ from .._elements import Element
 from .._keq import (
     _SPLITS,
     _check_input,
+    _keq_grid,
     _keq_scalar,
 )
 from .._random_process import GaussianSpectrum
@@ -282,7 +283,7 @@ def operating_point(
         return s - rms_error(_keq_scalar(element, s, split), z, input=sp, method=method)
 
     grid = sp.sigma * np.geomspace(1e-3, 1e2, 61)
-    vals = np.array([f(s) for s in grid])
+    vals = _residuals(element, grid, z, sp, split, method)
     roots = []
     for i in range(grid.size - 1):
         if vals[i] == 0.0:
@@ -300,6 +301,31 @@ def operating_point(
         )
     s = roots[0]
     return OperatingPoint(z, s, _keq_scalar(element, s, split), sp, split)
+
+
+def _residuals(
+    element: Element, grid: np.ndarray, z: float, sp: GaussianSpectrum, split: str, method: str
+) -> np.ndarray:
+    """``sigma - rms_error(K_eq(sigma), zeta)`` over the bracketing grid of :func:`operating_point`.
+
+    With the closed form of Eq. 35, one pass of array operations over the grid (the K_eq of
+    :func:`nlservo._keq._keq_grid` and the same expression as :func:`rms_error`, in the same
+    order): the values of the scalar residual, point by point. Otherwise the scalar residual
+    at each point.
+    """
+    if method != "closed_form":
+        return np.array(
+            [
+                s - rms_error(_keq_scalar(element, s, split), z, input=sp, method=method)
+                for s in grid
+            ]
+        )
+    k = _keq_grid(element, grid, split)
+    if math.isinf(z):
+        return grid - sp.sigma
+    w, g2 = sp.bandwidth, 2 * sp.sigma**2 * sp.bandwidth
+    ms = g2 * (k + 2 * z * w + 4 * z * z) / (4 * z * (k + w * w + 2 * z * w))
+    return grid - np.sqrt(ms)
 
 
 def least_error_operating_point(
