@@ -899,33 +899,62 @@ def _output(C: np.ndarray, x: list[np.ndarray]) -> np.ndarray:
     return y
 
 
+_ONE = object()  # an entry of the transition that is exactly 1 for every run
+
+
 def _entries(
     Phi: np.ndarray, Gam: np.ndarray, shape: tuple[int, ...]
-) -> tuple[list[list[np.ndarray]], list[np.ndarray]]:
+) -> tuple[list[list[np.ndarray | object | None]], list[np.ndarray]]:
     """The entries ``Phi[..., i, j]`` and ``Gam[..., i]`` (one value per run) spread to arrays
     of the state's ``shape`` for :func:`_transition` (a product of two arrays of one shape is
-    much faster than a broadcast one; the values are the same)."""
+    much faster than a broadcast one; the values are the same).
+
+    An entry of ``Phi`` that is exactly 0 for every run is ``None`` and one exactly 1 is
+    ``_ONE`` (an integrator's row of the exact discretisation has both): its product is then
+    skipped, which changes no value (``1 * x`` is ``x``; ``+ 0 * x`` at most the sign of a
+    zero).
+    """
     n = Gam.shape[-1]
-    P = [[np.broadcast_to(Phi[..., i, j], shape).copy() for j in range(n)] for i in range(n)]
+
+    def spread(v: np.ndarray) -> np.ndarray | object | None:
+        if np.all(v == 0.0):
+            return None
+        if np.all(v == 1.0):
+            return _ONE
+        return np.broadcast_to(v, shape).copy()
+
+    P = [[spread(Phi[..., i, j]) for j in range(n)] for i in range(n)]
     return P, [np.broadcast_to(Gam[..., i], shape).copy() for i in range(n)]
 
 
 def _transition(
-    P: list[list[np.ndarray]], G: list[np.ndarray], x: list[np.ndarray], u: np.ndarray
+    P: list[list[np.ndarray | object | None]],
+    G: list[np.ndarray],
+    x: list[np.ndarray],
+    u: np.ndarray,
 ) -> list[np.ndarray]:
     """``x+ = Phi x + Gam u`` for the state stored by component, elementwise.
 
     ``P[i][j]`` and ``G[i]`` (from :func:`_entries`) have the shape of the state; state ``i``
     is ``sum_j Phi_ij x_j`` summed in the order of ``j``, plus ``Gam_i u`` (the roundings of
-    the matrix product ``Phi @ x`` followed by ``+ Gam * u``).
+    the matrix product ``Phi @ x`` followed by ``+ Gam * u``), with the products by an exact
+    0 or 1 skipped.
     """
     n = len(x)
     out = []
     tmp = np.empty_like(u)
     for i in range(n):
-        y = P[i][0] * x[0]
-        for j in range(1, n):
-            y += np.multiply(P[i][j], x[j], out=tmp)
+        y = None
+        for j in range(n):
+            p = P[i][j]
+            if p is None:
+                continue
+            if y is None:
+                y = x[j].copy() if p is _ONE else p * x[j]
+            else:
+                y += x[j] if p is _ONE else np.multiply(p, x[j], out=tmp)
+        if y is None:
+            y = np.zeros_like(u)
         y += np.multiply(G[i], u, out=tmp)
         out.append(y)
     return out
