@@ -467,29 +467,30 @@ def test_hysteresis_state_sequence_equals_the_loop_on_long_paths(code0):
     assert HL._state_sequence(np.zeros(0), code0).size == 0
 
 
-def _ivp_loop(zeta: float, r, t_end: float, t_eval: np.ndarray) -> np.ndarray:
-    """Unity-feedback loop with a static limiter, by solve_ivp (independent reference)."""
+def _ivp_loop(zeta: float, r, t_end: float):
+    """Unity-feedback loop with a static limiter, by solve_ivp (independent reference): the
+    error ``e(t)`` as a function of time (dense output)."""
 
     def f(t, x):
         e = r(t) - x[0]
         return [x[1], max(-S2, min(S2, e)) - 2 * zeta * x[1]]
 
     sol = scipy.integrate.solve_ivp(
-        f, (0, t_end), [0, 0], t_eval=t_eval, rtol=1e-10, atol=1e-12, max_step=0.01
+        f, (0, t_end), [0, 0], dense_output=True, rtol=1e-10, atol=1e-12, max_step=0.01
     )
-    return r(t_eval) - sol.y[0]
+    return lambda t: r(t) - sol.sol(t)[0]
 
 
 def test_sampled_loop_converges_to_solve_ivp_first_order():
     z = 0.8
     plant = control.tf([1], [1, 2 * z, 0])
     r = lambda t: 0.9 * np.sin(0.7 * t) + 0.4 * np.cos(1.9 * t)  # noqa: E731
+    grids = {dt: dt * np.arange(int(round(20 / dt)) + 1) for dt in (0.02, 0.01, 0.005)}
+    ref_e = _ivp_loop(z, r, max(t[-1] for t in grids.values()))  # one reference for all steps
     errs = []
-    for dt in (0.02, 0.01, 0.005):
-        n = int(round(20 / dt)) + 1
-        t = dt * np.arange(n)
+    for dt, t in grids.items():
         run = simulate_sampled_loop(plant, SAT, r(t), dt)
-        ref = _ivp_loop(z, r, t[-1], t)
+        ref = ref_e(t)
         errs.append(np.max(np.abs(run.e - ref)))
     assert errs[2] < 0.01
     assert 1.6 < errs[0] / errs[1] < 2.4 and 1.6 < errs[1] / errs[2] < 2.4  # first order

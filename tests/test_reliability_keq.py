@@ -1,5 +1,6 @@
 """Issue 14, item 4: K_eq of steep elements without cancellation, against mpmath quadrature."""
 
+import functools
 import math
 
 import mpmath as mp
@@ -32,13 +33,20 @@ def _compensated_ref(x1, x2):
     return mp.sqrt(2 * (T * F(x1) + R * F(x2) + x2 * x2 * (T * mp.ncdf(-x1) + R * mp.ncdf(-x2))))
 
 
+@functools.cache
+def _sat_ref_cached(x: float, dps: int) -> float:
+    """:func:`_sat_ref` as a float, computed once per ``(x, working precision)``: both slopes
+    of the test below use the same grid of ``x`` (the slope only scales the reference)."""
+    return float(_sat_ref(x))
+
+
 @pytest.mark.parametrize("slope", [1.0, 1e6])
 def test_steep_saturation_keq_relative_error_below_1e12(slope):
     mp.mp.dps = 40
     sat = Saturation(1.0, slope)
     worst = 0.0
     for x in np.logspace(-8, 3, 34):  # corner / sigma
-        ref = slope * float(_sat_ref(x))
+        ref = slope * _sat_ref_cached(float(x), mp.mp.dps)
         worst = max(worst, abs(keq(sat, sat.corner / x) - ref) / ref)
     assert worst <= 1e-12
 
