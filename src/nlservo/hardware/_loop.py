@@ -24,6 +24,7 @@ from scipy.optimize import brentq
 from .._metrics import ResponseBase
 from .._validate import positive
 from ._dop853 import SmallDOP853
+from ._drive import integrate
 from ._radau import SmallRadau
 from ._relay import RegenerativeComparator
 
@@ -614,8 +615,11 @@ def simulate_circuit(
         solver = _SMALL.get(method, method) if isinstance(method, str) else method
         if solver is not method:  # scipy's algorithm, in floats
             extra["list_fun"] = rhs_list_for(mode)
+        # this package's solvers run in solve_ivp's loop without its per-step numpy work
+        ours = isinstance(solver, type) and issubclass(solver, (SmallRadau, SmallDOP853))
+        run = integrate if ours else solve_ivp
         with np.errstate(divide="ignore"):
-            sol = solve_ivp(
+            sol = run(
                 rhs,
                 (t, t_end),
                 state,

@@ -29,6 +29,7 @@ from .._elements import Relay
 from .._validate import nonnegative, positive, positive_or_inf
 from ._amp import OpAmp
 from ._diode import DeadZoneLimiter, Diode, FeedbackLimiter
+from ._drive import integrate
 from ._radau import SmallRadau
 
 __all__ = [
@@ -250,7 +251,8 @@ class RegenerativeComparator:
     ):
         """Integrate the stage for the input ``x(t)`` (Radau, rtol 1e-9).
 
-        Returns the ``solve_ivp`` result; ``t_events[0]`` holds the times where ``y`` crosses 0.
+        Returns the ``solve_ivp`` result (run by ``_drive.integrate``, solve_ivp's loop without
+        its per-step numpy work); ``t_events[0]`` holds the times where ``y`` crosses 0.
         """
         positive("t_end", t_end)
         y0 = -self.clamp if y0 is None else float(y0)
@@ -263,11 +265,11 @@ class RegenerativeComparator:
             return z[0]
 
         with np.errstate(divide="ignore"):  # Radau's step control on an exactly flat clamp
-            return solve_ivp(
+            return integrate(  # solve_ivp's loop, lean
                 f,
                 (0.0, t_end),
                 [y0],
-                method=SmallRadau,  # scipy's Radau algorithm in floats
+                SmallRadau,  # scipy's Radau algorithm in floats
                 rtol=1e-9,
                 atol=1e-9 * self.clamp,
                 events=crossing,
@@ -372,11 +374,11 @@ class RegenerativeComparator:
             return [rhs(z[0], x0 + s * t)]
 
         with np.errstate(divide="ignore"):  # Radau's step control on an exactly flat clamp
-            sol = solve_ivp(
+            sol = integrate(  # solve_ivp's loop, lean
                 f,
                 (0.0, horizon),
                 [-self.clamp],
-                method=SmallRadau,  # scipy's Radau algorithm in floats
+                SmallRadau,  # scipy's Radau algorithm in floats
                 rtol=1e-9,
                 atol=1e-9 * self.clamp,
                 events=crossing,
@@ -655,12 +657,12 @@ class DiodeBacklash:
             i = d.current(xv - w - y, R) - d.current(y - xv - w, R) - y / Rin
             return [float(i) / C]
 
-        sol = solve_ivp(
+        sol = integrate(  # solve_ivp's loop, lean
             f,
             (t[0], t[-1]),
             [y0],
+            SmallRadau,  # scipy's Radau algorithm in floats
             t_eval=t,
-            method=SmallRadau,  # scipy's Radau algorithm in floats
             rtol=1e-9,
             atol=1e-10,
             max_step=(t[-1] - t[0]) / 2000,
