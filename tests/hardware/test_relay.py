@@ -86,6 +86,47 @@ def test_backlash_frequency_limit():
         DeadZoneBacklash(1.0, gain=0.0, time_constant=1.0)
 
 
+@pytest.mark.parametrize(
+    ("width", "gain", "a", "w"),
+    [
+        (1.0, 100.0, 5.0, 1.0),
+        (1.0, 100.0, 5.0, 10.0),
+        (0.5, 20.0, 2.0, 3.0),
+        (1.0, 300.0, 1.5, 0.2),
+    ],
+)
+def test_backlash_sine_response_is_the_integrated_one(width, gain, a, w):
+    # the exact piecewise solution against LSODA (rtol 1e-10) on the same circuit and samples
+    bl = DeadZoneBacklash(width, gain=gain, time_constant=1.0)
+    t = np.linspace(0.0, 3 * 2 * math.pi / w, 3001)
+    y = bl.sine_response(a, w, t)
+    ref = bl.respond(lambda tt: a * math.sin(w * tt), t)
+    np.testing.assert_allclose(y, ref, rtol=0, atol=1e-8 * a)
+    # it holds (constant output) only inside the play |x - y| <= width, and tracks outside
+    x = a * np.sin(w * t)
+    hold = np.diff(y) == 0.0
+    assert np.any(hold) and np.any(~hold)
+    assert np.all(np.abs(x[1:] - y[1:])[hold] <= width * (1 + 1e-12))
+
+
+def test_backlash_tracking_error_hardware_deadzone_and_bad_input():
+    # a hardware dead zone goes through respond (LSODA); given the ideal dead zone's law as
+    # the "hardware", that route must give the closed form's error
+    def law(v):
+        return v - 1.0 if v > 1.0 else (v + 1.0 if v < -1.0 else 0.0)
+
+    ideal = DeadZoneBacklash(1.0, gain=100.0, time_constant=1.0)
+    soft = DeadZoneBacklash(1.0, gain=100.0, time_constant=1.0, deadzone=law)
+    for w in (0.3, 2.0):
+        assert soft.tracking_error(5.0, w) == pytest.approx(ideal.tracking_error(5.0, w), rel=1e-6)
+    with pytest.raises(ValueError, match="ideal dead zone"):
+        soft.sine_response(5.0, 1.0, np.linspace(0, 1, 11))
+    with pytest.raises(ValueError, match="increasing"):
+        ideal.sine_response(5.0, 1.0, np.array([0.0, 2.0, 1.0]))
+    with pytest.raises(ValueError, match="omega"):
+        ideal.sine_response(5.0, 0.0, np.linspace(0, 1, 11))
+
+
 def test_diode_backlash_reduces_to_ideal():
     t = np.linspace(0, 0.1, 2001)
     x = 5 * np.sin(2 * np.pi * 20 * t)

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from .._elements import Relay
 from .._validate import nonnegative, positive, positive_or_inf
@@ -571,14 +572,138 @@ class DeadZoneBacklash:
         )
         return sol.y[0]
 
+    def sine_response(self, amplitude: float, omega: float, t: np.ndarray) -> np.ndarray:
+        """Output at the times ``t`` for ``x = a sin(omega t)`` from rest (``y(0) = 0``), exact.
+
+        With the ideal dead zone the circuit is piecewise linear: it holds (``y`` constant)
+        while ``|x - y| <= width`` and otherwise follows ``dy/dt = (K/T)(x -+ width - y)``,
+        whose solution is the sinusoidal steady state plus a decaying exponential. A hold
+        ends where ``a sin(omega t)`` reaches ``y +- width`` (``arcsin``, closed form); a
+        tracking phase ends where the lag ``x -+ width - y`` returns to zero, which happens
+        once, while ``x`` moves back, between the input's next extremum and the one after
+        (``brentq`` on that bracket, to machine precision). :meth:`respond` integrates the
+        same circuit numerically for any input (and the hardware dead zone).
+
+        Parameters
+        ----------
+        amplitude, omega : float
+            ``a`` (> 0) and ``omega`` in rad/s (> 0).
+        t : array_like
+            Increasing times (>= 0).
+
+        Returns
+        -------
+        ndarray
+            ``y`` at ``t``.
+
+        Raises
+        ------
+        ValueError
+            If the element has a hardware ``deadzone`` (no closed form), or for bad input.
+
+        References
+        ----------
+        Ito 1965, Section 2.3.4, Fig. 16.
+
+        Examples
+        --------
+        >>> bl = DeadZoneBacklash(width=1.0, gain=100.0, time_constant=1.0)
+        >>> t = np.linspace(0.0, 2 * math.pi, 2001)
+        >>> y = bl.sine_response(5.0, 1.0, t)
+        >>> ref = bl.respond(lambda tt: 5.0 * math.sin(tt), t)    # LSODA, rtol 1e-10
+        >>> bool(np.max(np.abs(y - ref)) < 1e-8)
+        True
+        """
+        if self.deadzone is not None:
+            raise ValueError("sine_response needs the ideal dead zone (deadzone=None)")
+        a = positive("amplitude", amplitude)
+        om = positive("omega", omega)
+        t = np.asarray(t, dtype=float)
+        if t.ndim != 1 or np.any(t < 0) or np.any(np.diff(t) < 0):
+            raise ValueError("t must be a 1-D array of increasing times >= 0")
+        k, w = self.gain / self.time_constant, self.width
+        kk = k * k + om * om
+        two_pi = 2.0 * math.pi
+
+        def y_p(tt, sgn):  # steady state of dy/dt = k (x - sgn w - y)
+            return a * k * (k * math.sin(om * tt) - om * math.cos(om * tt)) / kk - sgn * w
+
+        def next_theta(base: float, after: float) -> float:  # smallest base + 2 pi n > after
+            return base + two_pi * math.floor((after - base) / two_pi + 1.0)
+
+        # segments (start, mode, y at start): mode 0 hold, +1 / -1 tracking up / down
+        t_last = float(t[-1]) if t.size else 0.0
+        segs = []
+        tc, yc, mode = 0.0, 0.0, 0
+        while tc <= t_last:
+            segs.append((tc, mode, yc))
+            th = om * tc
+            if mode == 0:
+                cands = []
+                c_up, c_dn = (yc + w) / a, (yc - w) / a
+                if abs(c_up) <= 1.0:
+                    cands.append((next_theta(math.asin(c_up), th), 1))
+                if abs(c_dn) <= 1.0:
+                    cands.append((next_theta(math.pi - math.asin(c_dn), th), -1))
+                if not cands:
+                    break  # holds for ever
+                th_new, mode_new = min(cands)
+                t_new = th_new / om  # y stays the held value
+            else:
+                sgn = float(mode)
+                c0 = yc - y_p(tc, sgn)
+
+                def lag(tt, sgn=sgn, c0=c0, t0=tc):
+                    yy = y_p(tt, sgn) + c0 * math.exp(-k * (tt - t0))
+                    return sgn * (a * math.sin(om * tt) - sgn * w - yy)
+
+                # the lag is >= 0 while x moves on in the tracking direction; it returns to 0
+                # once, while x moves back: between the next extremum (or tc, if x already
+                # moves back) and the extremum after it, where it is <= 0
+                peak, trough = (0.5 * math.pi, 1.5 * math.pi)[:: 1 if mode > 0 else -1]
+                back = sgn * math.cos(th) <= 0.0
+                lo = tc if back else next_theta(peak, th) / om
+                hi = next_theta(trough, om * lo) / om
+                if lag(lo) <= 0.0:
+                    t_new = lo
+                else:
+                    t_new = brentq(lag, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+                yc = y_p(t_new, sgn) + c0 * math.exp(-k * (t_new - tc))
+                mode_new = 0
+            if not t_new > tc:
+                t_new = math.nextafter(tc, math.inf)
+            tc, mode = t_new, mode_new
+        starts = np.array([sg[0] for sg in segs])
+        idx = np.searchsorted(starts, t, side="right") - 1
+        y = np.empty(t.size)
+        for j, (t0, m, y0) in enumerate(segs):
+            sel = idx == j
+            if not np.any(sel):
+                continue
+            ts = t[sel]
+            if m == 0:
+                y[sel] = y0
+            else:
+                sgn = float(m)
+                c0 = y0 - y_p(t0, sgn)
+                yp = a * k * (k * np.sin(om * ts) - om * np.cos(om * ts)) / kk - sgn * w
+                y[sel] = yp + c0 * np.exp(-k * (ts - t0))
+        return y
+
     def tracking_error(self, amplitude: float, omega: float, cycles: int = 3) -> float:
         """Peak deviation from the ideal backlash over the last cycle, relative to the
-        amplitude, for the input ``a sin(omega t)``."""
+        amplitude, for the input ``a sin(omega t)``.
+
+        The output is :meth:`sine_response` (exact) for the ideal dead zone and
+        :meth:`respond` (LSODA) for a hardware one."""
         a = positive("amplitude", amplitude)
         w = positive("omega", omega)
         t = np.linspace(0.0, cycles * 2 * math.pi / w, cycles * 2000 + 1)
         x = a * np.sin(w * t)
-        y = self.respond(lambda tt: a * math.sin(w * tt), t)
+        if self.deadzone is None:
+            y = self.sine_response(a, w, t)
+        else:
+            y = self.respond(lambda tt: a * math.sin(w * tt), t)
         yi = ideal_backlash(x, self.width)
         last = t >= (cycles - 1) * 2 * math.pi / w
         return float(np.max(np.abs(y[last] - yi[last])) / a)
