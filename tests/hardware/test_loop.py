@@ -147,3 +147,31 @@ def test_vectorised_queries_equal_the_point_by_point_ones():
             assert vec.shape == t.shape
             np.testing.assert_allclose(vec, pointwise, rtol=0, atol=1e-13)
         assert isinstance(resp.edot_at(1.0), float)
+
+
+def test_search_grid_is_linspace_between_the_steps():
+    # the batched grid against np.linspace(a, b, 9)[:-1] per pair of neighbours, piece by piece
+    from nlservo.hardware._loop import CircuitResponse
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        cuts = np.sort(rng.uniform(0.0, 10.0, 2))
+        pieces = []
+        for a, b in zip(np.r_[0.0, cuts], np.r_[cuts, 10.0], strict=True):
+            steps = np.sort(np.r_[a, rng.uniform(a, b, rng.integers(1, 60)), b])
+            pieces.append((a, b, None, 0, steps))
+        resp = CircuitResponse(
+            A=np.zeros((1, 1)), B=np.zeros((1, 1)), C=np.zeros((1, 1)), element=None, r=0.0,
+            t_end=10.0, pieces=pieces,
+        )  # fmt: skip
+        lo, hi = np.sort(rng.uniform(-1.0, 11.0, 2))
+        ref = []
+        for p in pieces:
+            a, b = max(p[0], lo), min(p[1], hi)
+            if b <= a:
+                continue
+            pts = np.unique(np.r_[a, b, p[4][(p[4] >= a) & (p[4] <= b)]])
+            parts = [np.linspace(u, v, 9)[:-1] for u, v in zip(pts[:-1], pts[1:], strict=True)]
+            ref.append(np.concatenate([*parts, pts[-1:]]))
+        expected = np.unique(np.concatenate(ref)) if ref else np.zeros(0)
+        np.testing.assert_array_equal(resp._grid(lo, hi), expected)

@@ -374,11 +374,13 @@ class CircuitResponse(ResponseBase):
                 continue
             steps = p[4][(p[4] >= lo) & (p[4] <= hi)]
             pts = np.unique(np.concatenate([[lo, hi], steps]))
-            fine = np.concatenate(
-                [np.linspace(a, b, 9)[:-1] for a, b in zip(pts[:-1], pts[1:], strict=True)]
-                + [[pts[-1]]]
-            )
-            ts.append(fine)
+            # np.linspace(a, b, 9)[:-1] for every pair of neighbours at once (its arithmetic:
+            # start + i * ((b - a) / 8), or start + (i / 8) (b - a) for a zero step)
+            a, d = pts[:-1, None], (pts[1:] - pts[:-1])[:, None]
+            step = d / 8
+            i = np.arange(8.0)
+            fine = np.where(step == 0, i / 8 * d, i * step) + a
+            ts.append(np.concatenate([fine.reshape(-1), pts[-1:]]))
         return np.unique(np.concatenate(ts)) if ts else np.zeros(0)
 
     def _grid_e(self, after: float, before: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
