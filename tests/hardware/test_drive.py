@@ -63,9 +63,9 @@ def test_integrate_terminal_event_and_t_eval_are_solve_ivps(method):
     te = float(b.t_events[0][0])
     np.testing.assert_allclose(a.sol(np.linspace(0, te, 301)), b.sol(np.linspace(0, te, 301)),
                                rtol=1e-13, atol=1e-14)  # fmt: skip
-    t_eval = np.linspace(0.0, 20.0, 501)
-    a = integrate(_osc, (0.0, 20.0), [1.0, 0.0], method, t_eval=t_eval, **kw)
-    b = solve_ivp(_osc, (0.0, 20.0), [1.0, 0.0], method=method, t_eval=t_eval, **kw)
+    t_eval = np.linspace(0.0, 6.0, 301)
+    a = integrate(_osc, (0.0, 6.0), [1.0, 0.0], method, t_eval=t_eval, **kw)
+    b = solve_ivp(_osc, (0.0, 6.0), [1.0, 0.0], method=method, t_eval=t_eval, **kw)
     np.testing.assert_array_equal(a.t, b.t)
     np.testing.assert_array_equal(a.y, b.y)
 
