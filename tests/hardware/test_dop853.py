@@ -19,7 +19,7 @@ from nlservo.hardware import (
     simulate_circuit,
 )
 from nlservo.hardware._dop853 import SmallDOP853, _source
-from nlservo.hardware._loop import _list_rhs
+from nlservo.hardware._loop import _inline_element, _list_rhs
 
 
 def _forced(t, y):
@@ -105,6 +105,31 @@ def test_list_rhs_equals_the_array_rhs(which):
             e = r - float(c @ x)
             ref = list(A @ x + b * el.output(e, zz, mode)) + list(el.deriv(e, zz, mode))
             np.testing.assert_allclose(fast(0.0, s.tolist()), ref, rtol=1e-14, atol=1e-14)
+
+
+@pytest.mark.parametrize("which", ["static", "latched", "comparator", "comparator_no_slew"])
+def test_inlined_element_rhs_is_the_calling_rhs_bit_for_bit(which):
+    # the element's output and derivative written into the rhs: the calls' values exactly
+    soft = StaticCurve(DiodeLimiter(25.0), x_range=1.5, scale_in=50.0, scale_out=50.0)
+    plant = control.ss(control.tf([-1.0, 1.0], [1.0, 2.0, 1.0]))
+    A, B, C = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C))
+    b, c = B[:, 0], C.reshape(-1)
+    no_slew = RegenerativeComparator(10.0, 1.0, 2.0, 50.0, unity_gain=1e8)
+    el = {
+        "static": soft,
+        "latched": LatchedCurve(soft, 0.5, 0.2),
+        "comparator": ComparatorElement(RegenerativeComparator.schmitt(10.0, 1.0), 10.0, 1e-3),
+        "comparator_no_slew": ComparatorElement(no_slew, 10.0, 1e-3),
+    }[which]
+    assert _inline_element(el, 2, {}) is not None  # the inlined route is the one tested
+    fast, slow = _list_rhs(A, b, c, 0.7, el), _list_rhs(A, b, c, 0.7, el, inline=False)
+    rng = np.random.default_rng(8)
+    pts = rng.uniform(-3.0, 3.0, size=(400, 2 + el.n_states))
+    pts[:40, 2:] *= 10.0  # the comparator's clamp and reshaping limits
+    for mode in (-1, 0, 1) if which == "latched" else (0,):
+        f, g = fast(mode), slow(mode)
+        for s in pts.tolist():
+            assert f(0.0, s) == g(0.0, s)
 
 
 def test_circuit_loop_agrees_with_scipys_dop853(monkeypatch):

@@ -468,13 +468,78 @@ def _terms(coef, names: list[str]) -> str:
     return "(" + " + ".join(terms) + ")" if terms else "0.0"
 
 
-def _list_rhs(A: np.ndarray, b: np.ndarray, C: np.ndarray, r: float, element):
+def _curve_lines(curve: StaticCurve, arg: str, env: dict) -> list[str] | None:
+    """:meth:`StaticCurve.__call__` at ``arg`` as source lines assigning ``u`` (the same
+    operations in the same order), its constants put in ``env``; None for a subclass that
+    changes the evaluation."""
+    if type(curve).__call__ is not StaticCurve.__call__:
+        return None
+    xr = curve.x_range
+    env.update(
+        XR=xr, NXR=-xr, E0=curve._ends[0], E1=curve._ends[1], S0=curve._ends[2],
+        S1=curve._ends[3], XS=curve._breaks, COEF=curve._coef, LAST=curve._last,
+        bisect_right=bisect_right,
+    )  # fmt: skip
+    return [
+        f"if {arg} > XR:",
+        f"    u = E1 + S1 * ({arg} - XR)",
+        f"elif {arg} < NXR:",
+        f"    u = E0 + S0 * ({arg} + XR)",
+        "else:",
+        f"    i_ = min(max(bisect_right(XS, {arg}) - 1, 0), LAST)",
+        f"    q_ = {arg} - XS[i_]",
+        "    c0_, c1_, c2_, c3_ = COEF[i_]",
+        "    q2_ = q_ * q_",
+        "    u = 0.0 + c0_ * 1.0 + c1_ * q_ + c2_ * q2_ + c3_ * (q2_ * q_)",
+    ]
+
+
+def _inline_element(element, n: int, env: dict) -> tuple[list[str], str] | None:
+    """The element's output ``u`` (and its state derivative) as source, for the elements of
+    this module with their own evaluation: the lines assigning ``u`` and the expression of
+    the element's derivative list ("" if memoryless); None if not inlined."""
+    kind = type(element)
+    if kind is StaticCurve and kind.output is StaticCurve.output:
+        lines = _curve_lines(element, "e", env)
+        return None if lines is None else (lines, "")
+    if kind is LatchedCurve and type(element.curve) is StaticCurve:
+        env["HOLD"] = element.hold
+        lines = _curve_lines(element.curve, "ee_", env)
+        return None if lines is None else (["ee_ = e + mode * HOLD", *lines], "")
+    comp = getattr(element, "comparator", None)
+    if (
+        kind is ComparatorElement
+        and type(comp) is RegenerativeComparator
+        and not math.isinf(comp.unity_gain)
+    ):
+        L, wt = comp.clamp, comp.unity_gain
+        env.update(
+            H=element._h, YSAT=element._y_sat, V=element.v, BT=element.beta, L=L, WT=wt,
+            BETA=comp.beta, A0=comp.dc_gain, CS=comp.clamp_stiffness, SR=comp.slew_rate,
+            tanh=math.tanh,
+        )  # fmt: skip
+        drive = "WT * (xin_ + BETA * y_) - y_ * WT / A0 - CS * WT * excess_"
+        rate = drive if math.isinf(comp.slew_rate) else f"SR * tanh(({drive}) / SR)"
+        lines = [
+            f"y_ = s[{n}]",
+            "u = float(H * min(max(y_ / YSAT, -1.0), 1.0)) / V",
+            "xin_ = e * V",
+            "excess_ = y_ - L if y_ > L else (y_ + L if y_ < -L else 0.0)",
+        ]
+        return lines, f"[BT * ({rate})]"
+    return None
+
+
+def _list_rhs(A: np.ndarray, b: np.ndarray, C: np.ndarray, r: float, element, inline=True):
     """``mode -> rhs(t, s)``: the loop's right-hand side on a list of floats.
 
     ``dx/dt = A x + b u``, ``u = element.output(r - c x, z, mode)``, ``dz/dt = element.deriv``:
     the plant's part written out as straight-line float arithmetic for its size (source made
     from the matrices' entries, zero entries left out), which costs a fraction of the numpy
-    operations on arrays of two or three numbers.
+    operations on arrays of two or three numbers. With ``inline``, the output and derivative
+    of a :class:`StaticCurve`, :class:`LatchedCurve` or :class:`ComparatorElement` are written
+    into the same function (their own operations in their order, hence the same values bit
+    for bit) instead of called.
     """
     n = A.shape[0]
     memoryless = getattr(element, "n_states", None) == 0
@@ -485,18 +550,22 @@ def _list_rhs(A: np.ndarray, b: np.ndarray, C: np.ndarray, r: float, element):
     head = f"{unpack} = s" if memoryless else f"{unpack} = s[:{n}]"
     z = "()" if memoryless else f"s[{n}:]"
     rows = ", ".join(f"{_terms(A[i], x)} + {float(b[i])!r} * u" for i in range(n))
-    tail = f"[{rows}]" if memoryless else f"[{rows}] + deriv(e, zz, mode)"
+    namespace: dict = {}
+    inlined = _inline_element(element, n, namespace) if inline else None
+    if inlined is None:
+        tail = f"[{rows}]" if memoryless else f"[{rows}] + deriv(e, zz, mode)"
+        body = [f"zz = {z}", "u = output(e, zz, mode)", f"return {tail}"]
+    else:
+        lines, dz = inlined
+        body = [*lines, f"return [{rows}]" + (f" + {dz}" if dz else "")]
     src = (
         "def make(r, output, deriv, mode):\n"
         "    def rhs(t, s):\n"
         f"        {head}\n"
         f"        e = r - {_terms(C, x)}\n"
-        f"        zz = {z}\n"
-        "        u = output(e, zz, mode)\n"
-        f"        return {tail}\n"
-        "    return rhs\n"
+        + "".join(f"        {line}\n" for line in body)
+        + "    return rhs\n"
     )
-    namespace: dict = {}
     exec(compile(src, f"<simulate_circuit rhs, {n} states>", "exec"), namespace)  # noqa: S102
     make = namespace["make"]
     return lambda mode: make(float(r), element.output, element.deriv, mode)
