@@ -73,6 +73,9 @@ def test_small_radau_scalar_path_equals_the_general_code():
     np.testing.assert_array_equal(a.t, b.t)
     np.testing.assert_array_equal(a.y, b.y)
     np.testing.assert_array_equal(a.t_events[0], b.t_events[0])
+    # the scalar step (SmallRadau._step_impl1) takes the list code's steps, rejections,
+    # Jacobians and factorisations
+    assert (a.nfev, a.njev, a.nlu) == (b.nfev, b.njev, b.nlu)
 
 
 def test_small_radau_comparator_events_agree_with_scipy():

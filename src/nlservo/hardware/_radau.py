@@ -524,6 +524,8 @@ class SmallRadau(Radau):
 
     # -- one step: scipy's Radau._step_impl -------------------------------------------------
     def _step_impl(self):
+        if self.n == 1 and self._scalar_path:
+            return self._step_impl1()
         t = self.t
         y = self._yl
         f = self._fl
@@ -641,6 +643,142 @@ class SmallRadau(Radau):
         self.y = np.array(y_new)
         self._Q = [[Z0r[j] * _P[0][k] + Z1r[j] * _P[1][k] + Z2r[j] * _P[2][k] for k in range(3)]
                    for j in range(n)]  # fmt: skip
+        self._lu_r, self._lu_c = lu_r, lu_c
+        self.current_jac = current_jac
+        self.t_old = t
+        return True, None
+
+    def _step_impl1(self):
+        # _step_impl for one state: the same operations on scalars (the 1 x 1 LU solve is a
+        # division by its pivot, after the same finiteness check)
+        t = self.t
+        y = self._yl[0]
+        f = self._fl[0]
+        direction = self._dir
+        max_step = self.max_step
+        atol = self._atol_l[0]
+        rtol = self.rtol
+        isfinite = math.isfinite
+
+        min_step = 10 * abs(math.nextafter(t, direction * math.inf) - t)
+        if self.h_abs > max_step:
+            h_abs, h_abs_old, error_norm_old = max_step, None, None
+        elif self.h_abs < min_step:
+            h_abs, h_abs_old, error_norm_old = min_step, None, None
+        else:
+            h_abs, h_abs_old, error_norm_old = self.h_abs, self.h_abs_old, self.error_norm_old
+
+        lu_r, lu_c = self._lu_r, self._lu_c
+        current_jac = self.current_jac
+        jac = self.jac
+        E0, E1, E2 = _E
+
+        rejected = False
+        step_accepted = False
+        while not step_accepted:
+            if h_abs < min_step:
+                return False, self.TOO_SMALL_STEP
+            h = h_abs * direction
+            t_new = t + h
+            if direction * (t_new - self.t_bound) > 0:
+                t_new = self.t_bound
+            h = t_new - t
+            h_abs = abs(h)
+
+            if self._Q is None:
+                Z0 = [[0.0], [0.0], [0.0]]
+            else:  # the last step's collocation polynomial, extrapolated
+                ((q0, q1, q2),) = self._Q
+                yo, t0, h0 = self._yold_l[0], self.t_old, self.t - self.t_old
+                Z0 = []
+                for c in _C:
+                    x = (t + h * c - t0) / h0
+                    x2 = x * x
+                    x3 = x2 * x
+                    Z0.append([q0 * x + q1 * x2 + q2 * x3 + yo - y])
+
+            scale = atol + abs(y) * rtol
+
+            converged = False
+            while not converged:
+                if lu_r is None or lu_c is None:
+                    lu_r, lu_c = self._factor(h)
+                converged, n_iter, Z, rate = self._collocation1(
+                    t, [y], h, Z0, [scale], self.newton_tol, lu_r, lu_c
+                )
+                if not converged:
+                    if current_jac:
+                        break
+                    self._jacobian(t, [y], [f])
+                    current_jac = True
+                    lu_r = lu_c = None
+
+            if not converged:
+                h_abs *= 0.5
+                lu_r = lu_c = None
+                continue
+
+            z0, z1, z2 = Z[0][0], Z[1][0], Z[2][0]
+            y_new = y + z2
+            ZE = (z0 * E0 + z1 * E1 + z2 * E2) / h
+            pivot = lu_r[0][0][0]
+            b = f + ZE
+            if not isfinite(b):
+                raise ValueError("array must not contain infs or NaNs")
+            error = b / pivot
+            scale = atol + max(abs(y), abs(y_new)) * rtol
+            q = error / scale
+            error_norm = math.sqrt(0.0 + q * q) / math.sqrt(1)
+            safety = 0.9 * (2 * _NEWTON_MAXITER + 1) / (2 * _NEWTON_MAXITER + n_iter)
+
+            if rejected and error_norm > 1:
+                self.nfev += 1
+                fe = self._lf(t, [y + error])
+                b = fe[0] + ZE
+                if not isfinite(b):
+                    raise ValueError("array must not contain infs or NaNs")
+                error = b / pivot
+                q = error / scale
+                error_norm = math.sqrt(0.0 + q * q) / math.sqrt(1)
+
+            if error_norm > 1:
+                factor = _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old)
+                h_abs *= max(_MIN_FACTOR, safety * factor)
+                lu_r = lu_c = None
+                rejected = True
+            else:
+                step_accepted = True
+
+        recompute_jac = jac is not None and n_iter > 2 and rate > 1e-3
+
+        factor = _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old)
+        factor = min(_MAX_FACTOR, safety * factor)
+
+        if not recompute_jac and factor < 1.2:
+            factor = 1
+        else:
+            lu_r = lu_c = None
+
+        self.nfev += 1
+        f_new = list(self._lf(t_new, [y_new]))
+        if recompute_jac:
+            self._jacobian(t_new, [y_new], f_new)
+            current_jac = True
+        elif jac is not None:
+            current_jac = False
+
+        self.h_abs_old = self.h_abs
+        self.error_norm_old = error_norm
+        self.h_abs = h_abs * factor
+
+        self._yold_l = self._yl
+        self.t = t_new
+        self._yl = [y_new]
+        self._fl = f_new
+        self.y = np.array([y_new])
+        (P00, P01, P02), (P10, P11, P12), (P20, P21, P22) = _P
+        self._Q = [[z0 * P00 + z1 * P10 + z2 * P20, z0 * P01 + z1 * P11 + z2 * P21,
+                    z0 * P02 + z1 * P12 + z2 * P22]]  # fmt: skip
         self._lu_r, self._lu_c = lu_r, lu_c
         self.current_jac = current_jac
         self.t_old = t
