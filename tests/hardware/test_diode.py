@@ -125,3 +125,34 @@ def test_feedback_limiter_limits():
         )
         np.testing.assert_allclose(relay(xs), 10.0 * np.sign(xs), atol=tol)
     assert isinstance(relay.ideal(), Relay)
+
+
+def test_calibration_and_evaluation_memos_give_the_fresh_values():
+    # the remembered trim and tabulation against a fresh calibration and solve (memos cleared)
+    from nlservo.hardware import _diode
+
+    amp = OpAmp(15000.0)
+    x = np.linspace(-3.0, 3.0, 501)
+    first = FeedbackLimiter(5.0, None, amp=amp)
+    y1 = first(x)
+    y1[0] = 99.0  # the caller's copy: the memo is not touched
+    again = FeedbackLimiter(5.0, None, amp=amp)
+    assert again.bias == first.bias
+    y2 = again(x)
+    _diode._CALIBRATED.clear()
+    _diode._EVALUATED.clear()
+    fresh = FeedbackLimiter(5.0, None, amp=amp)
+    assert fresh.bias == first.bias
+    np.testing.assert_array_equal(y2, fresh(x))
+    assert y2[0] != 99.0
+    # another limiter (or another bias) is not a hit
+    other = FeedbackLimiter(5.25, None, amp=amp)
+    assert other.bias != first.bias and not np.array_equal(other(x), y2)
+    lim = DiodeLimiter(10.0)
+    y_lim = lim(x * 5.0)
+    np.testing.assert_array_equal(DiodeLimiter(10.0)(x * 5.0), y_lim)  # both memos hit
+    _diode._CALIBRATED.clear()
+    _diode._EVALUATED.clear()
+    fresh_lim = DiodeLimiter(10.0)
+    assert fresh_lim.bias == lim.bias
+    np.testing.assert_array_equal(fresh_lim(x * 5.0), y_lim)

@@ -27,7 +27,8 @@ Assumed values, each realistic for the period:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections import OrderedDict
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from scipy.special import wrightomega
@@ -37,6 +38,39 @@ from .._validate import nonnegative, positive
 from ._amp import OpAmp
 
 __all__ = ["Diode", "DiodeLimiter", "DeadZoneLimiter", "FeedbackLimiter"]
+
+
+#: calibrated biases, per limiter (type and every parameter): the trim is a pure function of
+#: them, so a limiter built again (the same element in another cell or circuit) reuses it
+_CALIBRATED: dict = {}
+#: recent evaluations on arrays, per limiter (its bias included) and input array
+_EVALUATED: OrderedDict = OrderedDict()
+_EVALUATED_MAX = 32
+_EVALUATED_MIN_SIZE = 64  # scalars and short arrays are cheaper to solve than to key
+
+
+def _params(obj) -> tuple:
+    """The limiter's type and constructor parameters (hashable: frozen dataclasses)."""
+    return (type(obj),) + tuple(getattr(obj, f.name) for f in fields(obj) if f.init)
+
+
+def _memo_call(obj, x):
+    """``obj._output(x)``, remembered for arrays: the same limiter (bias included) on the same
+    input values gives the same output, so a repeated tabulation is read back (a copy)."""
+    x = np.asarray(x, dtype=float)
+    if x.size < _EVALUATED_MIN_SIZE:
+        return obj._output(x)
+    key = (_params(obj), obj.bias, x.shape, x.tobytes())
+    hit = _EVALUATED.get(key)
+    if hit is None:
+        hit = np.asarray(obj._output(x), dtype=float).copy()
+        _EVALUATED[key] = hit
+        if len(_EVALUATED) > _EVALUATED_MAX:
+            _EVALUATED.popitem(last=False)
+    else:
+        _EVALUATED.move_to_end(key)
+    return hit.copy()
+
 
 _K_OVER_Q = 1.380649e-23 / 1.602176634e-19  # V/K
 
@@ -215,7 +249,10 @@ class DiodeLimiter:
         nonnegative("bias_resistance", self.bias_resistance)
         e0 = self.level * self.load_resistance / self.feedback_resistance
         object.__setattr__(self, "bias", e0)
-        if self.calibrate:
+        hit = _CALIBRATED.get(_params(self)) if self.calibrate else None
+        if hit is not None:  # the same limiter trimmed before: the same bias
+            object.__setattr__(self, "bias", hit)
+        elif self.calibrate:
             x_cal = 2.0 * self.level / self.slope
             lo, hi = e0 - 5.0 - 10 * self.diode.nvt, e0 + 0.1
 
@@ -234,6 +271,7 @@ class DiodeLimiter:
                     break
             E = 0.5 * (lo + hi)
             object.__setattr__(self, "bias", float(E))
+            _CALIBRATED[_params(self)] = self.bias
 
     @property
     def feedback_resistance(self) -> float:
@@ -265,6 +303,10 @@ class DiodeLimiter:
         return _solve_monotone(f, df, lo, hi)
 
     def __call__(self, x: float | np.ndarray) -> float | np.ndarray:
+        """Output voltage (sign restored) for input ``x``."""
+        return _memo_call(self, x)
+
+    def _output(self, x: float | np.ndarray) -> float | np.ndarray:
         """Output voltage for input ``x`` (volts)."""
         y = self.feedback_resistance / self.load_resistance * self.node_voltage(x)
         return y if np.ndim(y) else float(y)
@@ -420,7 +462,10 @@ class FeedbackLimiter:
         positive("input_resistance", self.input_resistance)
         nonnegative("bias_resistance", self.bias_resistance)
         object.__setattr__(self, "bias", float(self.level))
-        if self.calibrate:
+        hit = _CALIBRATED.get(_params(self)) if self.calibrate else None
+        if hit is not None:  # the same limiter trimmed before: the same bias
+            object.__setattr__(self, "bias", hit)
+        elif self.calibrate:
             if self.slope is not None:
                 x_cal = 2.0 * self.level / self.slope
             else:
@@ -437,8 +482,13 @@ class FeedbackLimiter:
                 if hi - lo < 1e-13 * max(1.0, self.level):
                     break
             object.__setattr__(self, "bias", float(0.5 * (lo + hi)))
+            _CALIBRATED[_params(self)] = self.bias
 
     def __call__(self, x: float | np.ndarray) -> float | np.ndarray:
+        """Output voltage (sign restored) for input ``x``."""
+        return _memo_call(self, x)
+
+    def _output(self, x: float | np.ndarray) -> float | np.ndarray:
         """Output voltage (sign restored) for input ``x``."""
         x = np.asarray(x, dtype=float)
         Ri, rb, E = self.input_resistance, self.bias_resistance, self.bias
