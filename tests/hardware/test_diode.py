@@ -156,3 +156,14 @@ def test_calibration_and_evaluation_memos_give_the_fresh_values():
     fresh_lim = DiodeLimiter(10.0)
     assert fresh_lim.bias == lim.bias
     np.testing.assert_array_equal(fresh_lim(x * 5.0), y_lim)
+
+
+def test_diode_current_float_path_is_the_array_path_bit_for_bit():
+    rng = np.random.default_rng(4)
+    vs = np.concatenate([rng.uniform(-5, 5, 300), rng.uniform(-0.8, 0.8, 300), [0.0, 700.0]])
+    for d in (Diode(), Diode().scaled(1e-3)):
+        for extra in (0.0, 250.0, 1e3):
+            ref = np.asarray(d.current(vs, extra))
+            got = [d.current(v, extra) for v in vs.tolist()]
+            assert all(type(g) is float for g in got)
+            np.testing.assert_array_equal(got, ref)

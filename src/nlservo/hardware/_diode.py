@@ -137,6 +137,13 @@ class Diode:
         ``i = (n V_T / R) omega(ln(I_s R / n V_T) + (v + I_s R) / n V_T) - I_s``,
         where ``omega`` is the Wright omega function (``W(exp(x))``).
         """
+        if type(v) is float and self.series_resistance + float(extra_resistance) > 0.0:
+            # a Python float (an integrator's right-hand side): the same operations below
+            # without the 0-d array round trip (wrightomega's real loop, as np.real gives)
+            R = self.series_resistance + float(extra_resistance)
+            Is, nvt = self.saturation_current, self.nvt
+            arg = math.log(Is * R / nvt) + (v + Is * R) / nvt
+            return float((nvt / R) * float(wrightomega(arg)) - Is)
         v = np.asarray(v, dtype=float)
         R = self.series_resistance + float(extra_resistance)
         Is, nvt = self.saturation_current, self.nvt
