@@ -167,3 +167,20 @@ def test_diode_current_float_path_is_the_array_path_bit_for_bit():
             got = [d.current(v, extra) for v in vs.tolist()]
             assert all(type(g) is float for g in got)
             np.testing.assert_array_equal(got, ref)
+
+
+def test_shared_currents_solve_is_the_separate_f_and_df_solve(monkeypatch):
+    # fdf (the currents computed once per iterate) against f and df called separately
+    from nlservo.hardware import _diode
+
+    x = np.linspace(-40.0, 40.0, 401)
+    limiters = (DiodeLimiter(10.0), FeedbackLimiter(5.0, None, amp=OpAmp(15000.0)))
+    fast = [np.asarray(lim._output(x)) for lim in limiters]
+    separate = _diode._solve_monotone
+
+    def without_fdf(f, df, lo, hi, iters=200, tol=1e-13, fdf=None):
+        return separate(f, df, lo, hi, iters, tol)
+
+    monkeypatch.setattr(_diode, "_solve_monotone", without_fdf)
+    for lim, y in zip(limiters, fast, strict=True):
+        np.testing.assert_array_equal(np.asarray(lim._output(x)), y)

@@ -173,17 +173,23 @@ class Diode:
         )
 
 
-def _solve_monotone(f, df, lo, hi, iters: int = 200, tol: float = 1e-13):
-    """Root of an increasing function on [lo, hi] (arrays), safeguarded Newton + bisection."""
+def _solve_monotone(f, df, lo, hi, iters: int = 200, tol: float = 1e-13, fdf=None):
+    """Root of an increasing function on [lo, hi] (arrays), safeguarded Newton + bisection.
+
+    ``fdf(x) -> (f(x), df(x))``, if given, evaluates both at once (the diode currents that
+    ``f`` and ``df`` share computed once; the same values)."""
     lo = np.array(lo, dtype=float)
     hi = np.array(hi, dtype=float)
     x = 0.5 * (lo + hi)
     for _ in range(iters):
-        fx = f(x)
+        if fdf is None:
+            fx = f(x)
+        else:
+            fx, dfx = fdf(x)
         neg = fx < 0
         lo = np.where(neg, x, lo)
         hi = np.where(neg, hi, x)
-        step = fx / df(x)
+        step = fx / (df(x) if fdf is None else dfx)
         xn = x - step
         bad = ~((xn > lo) & (xn < hi)) | ~np.isfinite(xn)
         xn = np.where(bad, 0.5 * (lo + hi), xn)
@@ -305,9 +311,15 @@ class DiodeLimiter:
             i2 = d.current(-E - v, rb)
             return 1.0 / Rs + 1.0 / RL + d.conductance(i1, rb) + d.conductance(i2, rb)
 
+        def fdf(v):  # f and df sharing the two currents
+            i1 = d.current(v - E, rb)
+            i2 = d.current(-E - v, rb)
+            fv = -((x - v) / Rs - v / RL - i1 + i2)
+            return fv, 1.0 / Rs + 1.0 / RL + d.conductance(i1, rb) + d.conductance(i2, rb)
+
         lo = np.minimum(0.0, vth)
         hi = np.maximum(0.0, vth)
-        return _solve_monotone(f, df, lo, hi)
+        return _solve_monotone(f, df, lo, hi, fdf=fdf)
 
     def __call__(self, x: float | np.ndarray) -> float | np.ndarray:
         """Output voltage (sign restored) for input ``x``."""
@@ -525,7 +537,16 @@ class FeedbackLimiter:
         bound = np.minimum(ylin, cap)
         lo = np.where(x > 0, -bound, 0.0)
         hi = np.where(x > 0, 0.0, bound)
-        y = _solve_monotone(f, df, lo, hi)
+
+        def fdf(y):  # f and df sharing the two currents
+            w = w_of(y)
+            i1 = d.current(w - E, rb)
+            i2 = d.current(-w - E, rb)
+            fy = (x + y * inv_a) / Ri + w * g_f + i1 - i2
+            dfy = inv_a / Ri + (1 + inv_a) * (g_f + d.conductance(i1, rb) + d.conductance(i2, rb))
+            return fy, dfy
+
+        y = _solve_monotone(f, df, lo, hi, fdf=fdf)
         out = -y
         return out if out.ndim else float(out)
 
