@@ -76,8 +76,11 @@ def test_integrate_args_and_bad_input():
 
     a = integrate(f, (0.0, 1.0), [1.0], SmallRadau, args=(3.0,), rtol=1e-10, atol=1e-12)
     assert abs(a.y[0, -1] - math.exp(-3.0)) < 1e-8
-    with pytest.raises(ValueError, match="method"):
-        integrate(f, (0.0, 1.0), [1.0], "Radau")
+    # another method is solve_ivp's own run
+    ref = solve_ivp(f, (0.0, 1.0), [1.0], method="Radau", args=(3.0,), rtol=1e-10, atol=1e-12)
+    other = integrate(f, (0.0, 1.0), [1.0], "Radau", args=(3.0,), rtol=1e-10, atol=1e-12)
+    np.testing.assert_array_equal(other.t, ref.t)
+    np.testing.assert_array_equal(other.y, ref.y)
     with pytest.raises(ValueError, match="forward"):
         integrate(f, (1.0, 0.0), [1.0], SmallRadau, args=(1.0,))
     with pytest.raises(ValueError, match="t_eval and dense_output"):

@@ -15,6 +15,7 @@ from __future__ import annotations
 from bisect import bisect_left, bisect_right
 
 import numpy as np
+from scipy.integrate import solve_ivp
 from scipy.integrate._ivp.base import ConstantDenseOutput
 from scipy.integrate._ivp.ivp import MESSAGES, OdeResult, handle_events, prepare_events
 from scipy.integrate._ivp.radau import RadauDenseOutput
@@ -166,8 +167,9 @@ def integrate(
     ----------
     fun, t_span, y0
         As for ``solve_ivp``.
-    method : type
-        ``SmallRadau`` or ``SmallDOP853`` (or a subclass).
+    method : type or str
+        ``SmallRadau`` or ``SmallDOP853`` (or a subclass); any other method is handed to
+        ``solve_ivp`` unchanged.
     t_eval, dense_output, events, args, **options
         As for ``solve_ivp`` (``t_eval`` only without ``dense_output``).
 
@@ -178,7 +180,7 @@ def integrate(
     Raises
     ------
     ValueError
-        For another method, a backward ``t_span``, or ``t_eval`` with ``dense_output``.
+        For a backward ``t_span`` or ``t_eval`` with ``dense_output`` (the float solvers).
 
     Examples
     --------
@@ -193,7 +195,11 @@ def integrate(
     (True, True)
     """
     if not (isinstance(method, type) and issubclass(method, (SmallRadau, SmallDOP853))):
-        raise ValueError("method must be SmallRadau or SmallDOP853")
+        # another solver (scipy's own classes, as the benchmarks compare): solve_ivp itself
+        return solve_ivp(
+            fun, t_span, y0, method=method, t_eval=t_eval, dense_output=dense_output,
+            events=events, args=args, **options,
+        )  # fmt: skip
     t0, tf = map(float, t_span)
     if not tf > t0:
         raise ValueError("integrate runs forward in time: t_span[1] must exceed t_span[0]")
