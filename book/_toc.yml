@@ -15,7 +15,8 @@ parts:
     chapters:
       - file: ito1_hardware
       - file: ito2_locus
-      - file: ito2_locus_cases
+      - file: ito2_dead_zone
+      - file: ito2_saturation
   - caption: Beyond the theses
     chapters:
       - file: beyond_backlash

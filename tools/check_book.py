@@ -50,7 +50,8 @@ CHAPTERS = (
     "hopkins5_random_inputs",
     "ito1_hardware",
     "ito2_locus",
-    "ito2_locus_cases",
+    "ito2_dead_zone",
+    "ito2_saturation",
     "beyond_backlash",
 )
 # Every other page of the book (front and back matter, tables, the verdicts page).
