@@ -62,6 +62,7 @@ __all__ = [
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
+_SCAN_BLOCK = 64  # pairs of angles per batched scan in dead_zone_relations (closed forms)
 _SINGULAR_BAND = 5e-6  # |pi - (beta1 + beta2)| below which the thesis' limit (Eq. 144) is used
 
 
@@ -892,7 +893,13 @@ def two_switching_relations(
 
 def first_root(f, lo: float, hi: float, num: int = 400) -> float | None:
     grid = np.geomspace(lo, hi, num)
-    vals = f(grid)
+    return first_root_on_grid(f, grid, f(grid))
+
+
+def first_root_on_grid(f, grid: np.ndarray, vals: np.ndarray) -> float | None:
+    """The lowest sign change of ``f`` on ``grid`` (``vals = f(grid)``, computed by the caller,
+    e.g. for many functions in one batch), refined by Brent to machine precision; None if
+    there is none."""
     s = np.sign(vals)
     idx = np.nonzero((s[:-1] * s[1:] < 0) & np.isfinite(vals[:-1]) & np.isfinite(vals[1:]))[0]
     if idx.size == 0:
@@ -973,13 +980,29 @@ def dead_zone_relations(
         raise ValueError("the plant has an integrator: its d.c. output is free, r is not fixed")
     ker = LocusKernels(plant, T, method)
     lam_out = np.empty(b1.shape)
-    for idx in np.ndindex(b1.shape):
+    # With Ito's closed forms (elementwise, so the same values as one pair at a time, bit for
+    # bit) Im A on the scan grid is evaluated for many pairs of angles in one batch (blocks of
+    # _SCAN_BLOCK pairs). The matrix-exponential kernels gain nothing from it: one at a time.
+    grid = np.geomspace(lo, hi, 400)
+    pairs = list(np.ndindex(b1.shape))
+    g1 = np.array([float(b1[idx]) for idx in pairs])
+    g2 = np.array([float(b2[idx]) for idx in pairs])
+    scans = np.empty((len(pairs), grid.size))
+    block = _SCAN_BLOCK if ker.method == "closed" else 1
+    for k in range(0, len(pairs), block):
+        blk = slice(k, k + block)
+        lam_g = np.broadcast_to(grid, (g1[blk].size, grid.size))
+        scans[blk] = four_switching_locus(
+            ker, lam_g, np.broadcast_to(g1[blk, None], lam_g.shape),
+            np.broadcast_to(g2[blk, None], lam_g.shape),
+        ).imag  # fmt: skip
+    for row, idx in enumerate(pairs):
         x1, x2 = float(b1[idx]), float(b2[idx])
 
         def f(lv: np.ndarray, x1: float = x1, x2: float = x2) -> np.ndarray:
             return four_switching_locus(ker, lv, np.full_like(lv, x1), np.full_like(lv, x2)).imag
 
-        root = first_root(f, lo, hi)
+        root = first_root_on_grid(f, grid, scans[row])
         if root is None:
             raise ValueError(
                 f"no root of Im A in lam_range = {lam_range} for beta1 = {x1:.6g}, "
