@@ -36,6 +36,7 @@ import control
 import numpy as np
 import scipy.signal
 from scipy.optimize import brentq
+from scipy.optimize.elementwise import find_root
 
 from ._elements import Element, Relay, Saturation
 from ._locus_series import ito_cosine_sum, ito_sine_sum
@@ -912,6 +913,33 @@ def first_root_on_grid(f, grid: np.ndarray, vals: np.ndarray) -> float | None:
     return float(brentq(g, grid[i], grid[i + 1], xtol=1e-15, rtol=1e-15))
 
 
+def _batched_first_roots(
+    ker: LocusKernels, grid: np.ndarray, scans: np.ndarray, b1: np.ndarray, b2: np.ndarray
+) -> np.ndarray:
+    """For each row of ``scans`` (``Im A`` of the pair ``b1[i], b2[i]`` on ``grid``), the root
+    of ``Im A`` in its lowest sign-changing grid interval, refined for all rows at once; NaN
+    where a row has no sign change or the refinement did not converge (the caller then falls
+    back to the one-pair search, which reports the missing root)."""
+    s = np.sign(scans)
+    ok = (s[:, :-1] * s[:, 1:] < 0) & np.isfinite(scans[:, :-1]) & np.isfinite(scans[:, 1:])
+    has = ok.any(axis=1)
+    out = np.full(scans.shape[0], np.nan)
+    if not np.any(has):
+        return out
+    rows = np.nonzero(has)[0]
+    i = np.argmax(ok[rows], axis=1)
+
+    def f(lv: np.ndarray, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
+        return four_switching_locus(ker, lv, x1, x2).imag
+
+    res = find_root(
+        f, (grid[i], grid[i + 1]), args=(b1[rows], b2[rows]),
+        tolerances={"xatol": 1e-15, "xrtol": 4 * np.finfo(float).eps},
+    )  # fmt: skip
+    out[rows] = np.where(res.success, res.x, np.nan)
+    return out
+
+
 def dead_zone_relations(
     plant: Plant,
     beta1: float | np.ndarray,
@@ -942,7 +970,8 @@ def dead_zone_relations(
     T : float
         Frequency normalisation.
     lam_range : (float, float)
-        Search interval for the root of ``Im A`` (log grid of 400 points, then Brent).
+        Search interval for the root of ``Im A`` (log grid of 400 points, then Brent; with
+        Ito's closed forms, Chandrupatla's method for all angle pairs at once).
     method : {"auto", "closed", "expm"}
 
     Returns
@@ -996,13 +1025,19 @@ def dead_zone_relations(
             ker, lam_g, np.broadcast_to(g1[blk, None], lam_g.shape),
             np.broadcast_to(g2[blk, None], lam_g.shape),
         ).imag  # fmt: skip
+    # The closed forms also refine every bracket at once (Chandrupatla's method, elementwise,
+    # to the tolerances of the one-pair Brent search: 1e-15 absolute, 4 eps relative)
+    batched = _batched_first_roots(ker, grid, scans, g1, g2) if ker.method == "closed" else None
     for row, idx in enumerate(pairs):
         x1, x2 = float(b1[idx]), float(b2[idx])
 
         def f(lv: np.ndarray, x1: float = x1, x2: float = x2) -> np.ndarray:
             return four_switching_locus(ker, lv, np.full_like(lv, x1), np.full_like(lv, x2)).imag
 
-        root = first_root_on_grid(f, grid, scans[row])
+        if batched is not None and not math.isnan(batched[row]):
+            root = float(batched[row])
+        else:
+            root = first_root_on_grid(f, grid, scans[row])
         if root is None:
             raise ValueError(
                 f"no root of Im A in lam_range = {lam_range} for beta1 = {x1:.6g}, "
