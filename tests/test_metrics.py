@@ -171,6 +171,19 @@ def test_closed_form_reproduces_the_taylor_flow(M, b):
         scale = max(1.0, abs(y))
         assert e == pytest.approx(1.0 - y, abs=1e-13 * scale)
         assert ed == pytest.approx(-yd, abs=1e-13 * max(1.0, abs(yd)))
+    # the state and its rate in closed form (the response's grid) against the Taylor flow
+    taus = np.linspace(0.0, span, 37)
+    xs, xds = form.states(taus)
+    want = flow.states(x0, taus)
+    xscale = max(1.0, float(np.max(np.abs(want))))
+    np.testing.assert_allclose(xs, want, rtol=0, atol=1e-13 * xscale)
+    np.testing.assert_allclose(xds, flow.derivative(want), rtol=0, atol=1e-13 * xscale)
+    # (e, e', e'') for Halley's method: e'' against the flow's M x' (a difference of rates)
+    for tau in taus[::6]:
+        e, ed, edd = form.e_derivs(tau)
+        assert (e, ed) == pytest.approx(form.e_rate(tau), abs=1e-15)
+        x = flow.states(x0, [tau])[0]
+        assert edd == pytest.approx(-(c @ flow.M @ flow.derivative(x)), abs=1e-12)
     # turning points: e' vanishes there and changes sign on either side
     for t in form.turning_points():
         ed, edd = form.rate_accel(t)
@@ -331,3 +344,39 @@ def test_output_fn_and_state_are_output_at_and_states_to_the_bit():
             np.testing.assert_array_equal(flow.state(x0, tau), flow.states(x0, [tau])[0])
     with pytest.raises(ValueError, match="tau must be >= 0"):
         flow.state(x0, -1.0)
+
+
+@pytest.mark.parametrize("ulps", [-3, -1, 0, 1, 3])
+def test_overshoot_on_the_band_edge_to_the_last_digit_is_within_the_band(ulps):
+    # The band equal to the first overshoot (to a few ulps): the peak touches the edge, which
+    # is within the band; the settling time is the first entry, however the touch's crossings
+    # fall (one crossing at the turning point itself, or two an ulp apart on one side of it).
+    resp = simulate(hopkins(0.5), Linear(), r=1.0, t_end=20.0)
+    tp = float(resp.extrema()[0])
+    band = abs(float(resp.e_at(tp)) - resp.final_error())
+    for _ in range(abs(ulps)):
+        band = math.nextafter(band, math.inf if ulps > 0 else -math.inf)
+    m = resp.metrics(band)
+    t_in = brentq(lambda t: e_lin(t, 0.5) - band, 0.5, tp, xtol=1e-15)
+    assert m.first_entry_time == pytest.approx(t_in, abs=1e-12)
+    assert m.settling_time == m.first_entry_time
+    assert m.overshoot == pytest.approx(band, abs=1e-15)
+
+
+def test_first_nonnegative_with_second_derivative_matches_newton():
+    from nlservo._segment_form import first_nonnegative
+
+    # s = exp(-t) (cos 2t + sin 2t / 2) - 0.3 on its first falling stretch, negated
+    def s3(t):
+        ex, c, si = math.exp(-t), math.cos(2 * t), math.sin(2 * t)
+        e = ex * (c + 0.5 * si)
+        ed = ex * (-2.5 * si)
+        edd = ex * (2.5 * si - 5.0 * c)
+        return 0.3 - e, -ed, -edd
+
+    newton = first_nonnegative(lambda t: s3(t)[:2], 0.0, 1.5, 1.2)
+    halley = first_nonnegative(s3, 0.0, 1.5, 1.2)
+    ref = brentq(lambda t: s3(t)[0], 0.0, 1.5, xtol=1e-16)
+    assert halley == pytest.approx(ref, abs=4e-16)
+    assert halley == pytest.approx(newton, abs=4e-16)
+    assert s3(halley)[0] >= 0.0 or s3(math.nextafter(halley, 2.0))[0] >= 0.0

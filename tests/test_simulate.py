@@ -435,3 +435,140 @@ def test_nearly_undamped_saturated_servo_simulates_exactly():
     resp = simulate(hopkins(2.0611573708244595e-78), Saturation(0.5), r=1.0, t_end=1.0)
     t = np.linspace(0.0, 1.0, 11)
     np.testing.assert_allclose(resp.e_at(t), 1.0 - 0.25 * t**2, rtol=0, atol=1e-15)
+
+
+# ------------------------------------------- the second-order closed-form switching search
+def _general_only(monkeypatch):
+    """Force the general search (Taylor flow, grid and modal windows) on every segment."""
+    import nlservo._simulate as simulate_module
+
+    monkeypatch.setattr(simulate_module, "_closed_form_search", lambda *args: None)
+
+
+def _counting(monkeypatch):
+    """Count the segments the closed-form search decides (and those it leaves)."""
+    import nlservo._simulate as simulate_module
+
+    real = simulate_module._closed_form_search
+    count = {"decided": 0, "left": 0}
+
+    def wrapped(*args):
+        out = real(*args)
+        count["left" if out is None else "decided"] += 1
+        return out
+
+    monkeypatch.setattr(simulate_module, "_closed_form_search", wrapped)
+    return count
+
+
+SECOND_ORDER_LOOPS = [
+    (hopkins(0.8), Saturation(0.5), 1.0, 20.0, None),
+    (hopkins(0.5), HysteresisLimiter(0.5, 0.215), 0.6, 20.0, None),
+    (hopkins(1.0), HysteresisLimiter(0.5, 0.055), -0.8, 20.0, None),
+    (hopkins(0.3), Saturation(0.2), 2.0, 30.0, None),  # re-saturates on the overshoot
+    (control.tf([1], [1, 1, 1]), Relay(1.0, 0.2), 0.0, 30.0, [0.3, 0.0]),  # a limit cycle
+    (control.tf([2], [1, 3, 2]), Relay(1.0, 0.1, deadzone=0.2), 1.0, 20.0, None),
+    (control.tf([1], [1, 2, 1]), Saturation(0.5), 3.0, 25.0, None),  # a double pole
+    (control.tf([1, 2], [1, 1, 0]), Saturation(0.5), 1.5, 20.0, None),  # with a zero
+]
+
+
+@pytest.mark.parametrize("plant, el, r, t_end, x0", SECOND_ORDER_LOOPS)
+def test_closed_form_search_matches_the_general_search(plant, el, r, t_end, x0, monkeypatch):
+    with monkeypatch.context() as mp:
+        count = _counting(mp)
+        fast = simulate(plant, el, r=r, t_end=t_end, x0=x0)
+    assert count["decided"] >= 1 and count["left"] == 0  # the fast path ran on every segment
+    with monkeypatch.context() as mp:
+        _general_only(mp)
+        slow = simulate(plant, el, r=r, t_end=t_end, x0=x0)
+    assert [(ev.kind, ev.source, ev.target) for ev in fast.events] == [
+        (ev.kind, ev.source, ev.target) for ev in slow.events
+    ]
+    for a, b in zip(fast.events, slow.events, strict=True):
+        assert a.time == pytest.approx(b.time, rel=1e-14, abs=1e-14)
+        np.testing.assert_allclose(a.x, b.x, rtol=1e-12, atol=1e-13)
+    # the grid from the closed form of the state against the Taylor flow
+    np.testing.assert_allclose(fast.t, slow.t, rtol=1e-14)
+    for name in ("x", "e", "edot", "u"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), atol=1e-13)
+
+
+def test_closed_form_search_against_the_hand_derived_switching():
+    # Hopkins' saturated servo from rest, zeta = 0.1, a step of 3: e = 3 - (S / a)(t - (1 -
+    # exp(-a t)) / a), a = 2 zeta, falls to S at the desaturation; then linear,
+    # e'' + a e' + e = 0 from (S, e'(t1)): e = exp(-zeta tau)(S cos(wd tau) + (e'(t1) +
+    # zeta S) / wd sin(wd tau)); it swings below -S and saturates again at e = -S.
+    S, zeta, r = 0.5, 0.1, 3.0
+    a = 2 * zeta
+
+    def e_sat(t):
+        return r - (S / a) * (t - (1 - math.exp(-a * t)) / a)
+
+    t1 = brentq(lambda t: e_sat(t) - S, 0, 10, xtol=1e-15)
+    rate1 = -(S / a) * (1 - math.exp(-a * t1))
+    wd = math.sqrt(1 - zeta**2)
+
+    def e_lin(t):
+        tau = t - t1
+        return math.exp(-zeta * tau) * (
+            S * math.cos(wd * tau) + (rate1 + zeta * S) / wd * math.sin(wd * tau)
+        )
+
+    grid = t1 + np.linspace(0, math.pi / wd, 200)[1:]
+    k = next(i for i, t in enumerate(grid) if e_lin(t) < -S)
+    t2 = brentq(lambda t: e_lin(t) + S, grid[k - 1], grid[k], xtol=1e-15)
+    with pytest.MonkeyPatch.context() as mp:
+        count = _counting(mp)
+        resp = simulate(hopkins(zeta), Saturation(S), r=r, t_end=20.0)
+    assert count["left"] == 0
+    assert [ev.kind for ev in resp.events][:2] == ["desaturate", "saturate"]
+    assert resp.events[0].time == pytest.approx(t1, rel=1e-14)
+    assert resp.events[1].time == pytest.approx(t2, rel=1e-13)
+    assert resp.events[1].e == pytest.approx(-S, abs=1e-14)
+
+
+def test_closed_form_search_keeps_the_start_on_a_threshold_rules(monkeypatch):
+    # From rest with r exactly on a relay's threshold the general rules decide (strict start
+    # tolerance); a kick off the threshold and the start at a switching state go the fast way.
+    plant, el = control.tf([1], [1, 1, 1]), Relay(1.0, 0.2)
+    with monkeypatch.context() as mp:
+        count = _counting(mp)
+        resp = simulate(plant, el, r=0.0, t_end=10.0, x0=[0.0, 0.1], branch0="plus")
+    with monkeypatch.context() as mp:
+        _general_only(mp)
+        ref = simulate(plant, el, r=0.0, t_end=10.0, x0=[0.0, 0.1], branch0="plus")
+    assert count["decided"] >= 1
+    np.testing.assert_allclose([ev.time for ev in resp.events], [ev.time for ev in ref.events])
+    # restart from a switching state, on the threshold of the way back: no immediate switch
+    ev = resp.events[0]
+    again = simulate(plant, el, r=0.0, t_end=5.0, x0=ev.x, branch0=ev.target)
+    assert again.events[0].time > 0.1
+    with monkeypatch.context() as mp:
+        _general_only(mp)
+        again_ref = simulate(plant, el, r=0.0, t_end=5.0, x0=ev.x, branch0=ev.target)
+    assert again.events[0].time == pytest.approx(again_ref.events[0].time, rel=1e-14)
+
+
+def test_default_grid_with_the_switchings_is_union1d():
+    from nlservo._simulate import _grid_default, _with_times
+
+    g = _grid_default(20.0)
+    for times in ([], [0.0], [20.0], [1.0, 1.0, 0.02], [3.3, 0.5, 19.99, 7.0 / 3.0]):
+        np.testing.assert_array_equal(_with_times(g.copy(), times), np.union1d(g, times))
+    assert _grid_default(20.0) is not _grid_default(20.0)  # each response owns its grid
+
+
+def test_error_derivatives_of_a_second_order_flow_in_floats():
+    from nlservo._lti import AffineFlow
+    from nlservo._simulate import _error_derivatives_2
+
+    M, b = np.array([[-1.6, -0.5], [1.0, 0.0]]), np.array([0.7, -0.2])
+    c, x = np.array([0.3, 1.0]), np.array([0.4, -2.5])
+    flow = AffineFlow(M, b)
+    w, v = flow.derivative(x), np.abs(M).sum(axis=1) * 2.5 + np.abs(b)
+    want = []
+    for _ in range(2):
+        want.append((-float(c @ w), float(np.abs(c) @ v)))
+        w, v = M @ w, np.abs(M) @ v
+    np.testing.assert_allclose(_error_derivatives_2(c, M, b, x), want, rtol=1e-15)

@@ -593,11 +593,15 @@ class AffineFlow:
         return x @ self.M.T + self.b
 
     def equilibrium(self) -> np.ndarray | None:
-        """The equilibrium ``-M^{-1} b`` if M is invertible, else None."""
-        try:
-            return -np.linalg.solve(self.M, self.b)
-        except np.linalg.LinAlgError:
-            return None
+        """The equilibrium ``-M^{-1} b`` if M is invertible, else None (solved once per flow;
+        each call returns its own copy)."""
+        if not hasattr(self, "_equilibrium_cache"):
+            try:
+                self._equilibrium_cache = -np.linalg.solve(self.M, self.b)
+            except np.linalg.LinAlgError:
+                self._equilibrium_cache = None
+        xe = self._equilibrium_cache
+        return None if xe is None else xe.copy()
 
 
 def _horner(coef: tuple, d: float) -> tuple[float, float]:

@@ -66,19 +66,40 @@ def _first(times: np.ndarray, after: float = -math.inf) -> float | None:
     return float(later[0]) if later.size else None
 
 
+_GRAZE_WINDOW = 1e-7  # relative: turning points this close to a graze's crossings are its own
+
+
 def _without_grazes(
-    response: ResponseLike, boundary: np.ndarray, e_final: float, band: float, tol: float
+    response: ResponseLike,
+    boundary: np.ndarray,
+    exits: set[float],
+    e_final: float,
+    band: float,
+    tol: float,
 ) -> np.ndarray:
     """The band crossings without the last excursions that leave the band only by rounding.
 
     A design that puts the peak exactly on the band edge (the dropout for an overshoot equal
     to the band) has ``|e - e_final| = band`` there, which is within the band; computed, the
     peak lies a rounding error to either side. An exit and re-entry around a peak beyond the
-    band by at most ``tol`` is that touch, not a departure.
+    band by at most ``tol`` is that touch, not a departure; so is a last crossing that leaves
+    the band (``exits`` holds the crossings that leave it) with no re-entry after it, though
+    the response ends within the band: a peak on the edge to the last digit, where the level
+    is met (a crossing) but not crossed back.
     """
     out = list(boundary)
+    if out and out[-1] in exits:
+        turns = response.extrema(after=out[-2] if len(out) >= 2 else 0.0, before=response.t_end)
+        if turns.size:
+            peak = max(abs(float(response.e_at(float(t))) - e_final) for t in turns)
+            if peak - band <= tol:
+                del out[-1]
     while len(out) >= 2:
-        turns = response.extrema(after=out[-2], before=out[-1])
+        # a peak on the edge to rounding is flat there over ~sqrt(eps) of the time scale: the
+        # two crossings of a graze are anywhere in that stretch, its turning point with them
+        a, b = out[-2], out[-1]
+        w = _GRAZE_WINDOW * max(1.0, abs(b))
+        turns = response.extrema(after=max(a - w, 0.0), before=min(b + w, response.t_end))
         if not turns.size:
             break
         peak = max(abs(float(response.e_at(float(t))) - e_final) for t in turns)
@@ -151,9 +172,16 @@ def step_metrics(response: ResponseLike, band: float = 0.05) -> StepMetrics:
     rise = first_at(0.1) - first_at(0.9)
 
     # Settling: the band around the final value, entered for good.
-    lower = response.crossings(e_final - band, direction=0)
-    upper = response.crossings(e_final + band, direction=0)
-    boundary = np.sort(np.concatenate([lower, upper]))
+    # leaving the band: below its lower edge, above its upper one; entering: the reverse
+    exits = [
+        response.crossings(e_final - band, direction=-1),
+        response.crossings(e_final + band, direction=1),
+    ]
+    entries = [
+        response.crossings(e_final - band, direction=1),
+        response.crossings(e_final + band, direction=-1),
+    ]
+    boundary = np.sort(np.concatenate([*exits, *entries]))
     e_end = float(response.e_at(response.t_end))
     if abs(e_end - e_final) > band:
         raise ValueError(
@@ -161,7 +189,14 @@ def step_metrics(response: ResponseLike, band: float = 0.05) -> StepMetrics:
             f"{response.t_end} (|e - e_final| = {abs(e_end - e_final):.3g}); increase t_end"
         )
     inside_at_start = abs(change) <= band
-    boundary = _without_grazes(response, boundary, e_final, band, 1e-12 * max(1.0, abs(change)))
+    boundary = _without_grazes(
+        response,
+        boundary,
+        {float(t) for part in exits for t in part},
+        e_final,
+        band,
+        1e-12 * max(1.0, abs(change)),
+    )
     settling = float(boundary[-1]) if boundary.size else 0.0
     if inside_at_start:
         first_entry = 0.0

@@ -23,12 +23,20 @@ to the Taylor flow with a grid search for the turning points.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["SegmentForm", "TaylorForm", "closed_form", "first_nonnegative", "sign_change_root"]
+__all__ = [
+    "SegmentForm",
+    "TaylorForm",
+    "agrees_with_flow",
+    "closed_form",
+    "first_nonnegative",
+    "sign_change_root",
+]
 
 _EPS = float(np.finfo(float).eps)
 _CHECK_RTOL = 1e-11  # closed form against the Taylor flow, relative to the error's scale
@@ -117,6 +125,48 @@ class _Second(SegmentForm):
         hp, hm = 0.5 * math.exp((s + k) * tau), 0.5 * math.exp((s - k) * tau)
         return hp + hm, (hp - hm) / k
 
+    def _ecs_array(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_ecs` on an array of offsets (numpy's exponentials, the same formulas)."""
+        k2, s = self.k2, self.sigma
+        with np.errstate(under="ignore"):
+            if k2 < 0.0:
+                w = self._omega
+                ex = np.exp(s * tau)
+                return ex * np.cos(w * tau), ex * np.sin(w * tau) / w
+            if k2 == 0.0:
+                ex = np.exp(s * tau)
+                return ex, ex * tau
+            k = self._kappa
+            near = k * tau <= 1.0
+            if np.all(near):
+                ex = np.exp(s * tau)
+                return ex * np.cosh(k * tau), ex * np.sinh(k * tau) / k
+            tn = np.where(near, tau, 0.0)
+            ex = np.exp(s * tn)
+            hp, hm = 0.5 * np.exp((s + k) * tau), 0.5 * np.exp((s - k) * tau)
+            ec = np.where(near, ex * np.cosh(k * tn), hp + hm)
+            es = np.where(near, ex * np.sinh(k * tn) / k, (hp - hm) / k)
+            return ec, es
+
+    def with_span(self, span: float) -> _Second:
+        """The same closed form on ``[0, span]`` (``span`` at most the current one: a segment
+        cut short by its switching)."""
+        out = copy.copy(self)
+        out.span = float(span)
+        # the turning points are the zeros of e' in (0, span): those of the longer span
+        # before the new end (a zero found there is one to rounding, whatever the bracket)
+        out._turning = [t for t in self.turning_points() if t < out.span]
+        return out
+
+    def states(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The states ``x`` and their rates ``x'`` at the offsets ``tau``, shapes (len, 2).
+
+        ``x' = exp(M tau) f0 = E (C f0 + S (M - sigma) f0)`` and ``x`` from it (about the
+        equilibrium, or by the ``phi`` integrals of the two exponentials): the closed form of
+        the whole state, vectorised, for the response's output grid.
+        """
+        raise NotImplementedError
+
     def _init_modes(self, sigma: float, k2: float) -> None:
         self.sigma, self.k2 = sigma, k2
         self._omega = math.sqrt(-k2) if k2 < 0 else 0.0
@@ -158,6 +208,12 @@ class _Second(SegmentForm):
         return [(t, 0.0, span)] if 0.0 < t < span * (1 + 1e-9) + 1e-300 else []
 
     def turning_points(self) -> list[float]:
+        cached = self.__dict__.get("_turning")
+        if cached is None:
+            cached = self._turning = self._find_turning_points()
+        return list(cached)
+
+    def _find_turning_points(self) -> list[float]:
         out = []
         for guess, lo, hi in self._candidates():
             if hi <= lo:
@@ -185,6 +241,27 @@ class _AboutEquilibrium(_Second):
     def e_rate(self, tau: float) -> tuple[float, float]:
         ec, es = self._ecs(tau)
         return self.e_eq + (self.p * ec + self.q * es), self.alpha * ec + self.beta * es
+
+    def e_derivs(self, tau: float) -> tuple[float, float, float]:
+        """``(e, e', e'')`` at offset ``tau`` (one evaluation of the modes)."""
+        ec, es = self._ecs(tau)
+        a, b, s = self.alpha, self.beta, self.sigma
+        return (
+            self.e_eq + (self.p * ec + self.q * es),
+            a * ec + b * es,
+            (s * a + b) * ec + (s * b + self.k2 * a) * es,
+        )
+
+    def states(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ec, es = self._ecs_array(np.asarray(tau, dtype=float))
+        xe0, xe1, p0, p1, q0, q1, f0, f1, g0, g1 = self._state
+        x = np.empty((ec.size, 2))
+        xd = np.empty((ec.size, 2))
+        x[:, 0] = xe0 + (p0 * ec + q0 * es)
+        x[:, 1] = xe1 + (p1 * ec + q1 * es)
+        xd[:, 0] = f0 * ec + g0 * es
+        xd[:, 1] = f1 * ec + g1 * es
+        return x, xd
 
 
 class _TwoExponentials(_Second):
@@ -214,12 +291,35 @@ class _TwoExponentials(_Second):
         )
         return e, self.a_s * es + self.a_b * eb
 
+    def e_derivs(self, tau: float) -> tuple[float, float, float]:
+        """``(e, e', e'')`` at offset ``tau``."""
+        a_s, a_b = self.a_s, self.a_b
+        es, eb = math.exp(self.lam_s * tau), math.exp(self.lam_b * tau)
+        e = self.e0 + (a_s * self._phi(self.lam_s, tau) + a_b * self._phi(self.lam_b, tau))
+        return e, a_s * es + a_b * eb, a_s * self.lam_s * es + a_b * self.lam_b * eb
+
     def rate_accel(self, tau: float) -> tuple[float, float]:
         es, eb = math.exp(self.lam_s * tau), math.exp(self.lam_b * tau)
         return (
             self.a_s * es + self.a_b * eb,
             self.a_s * self.lam_s * es + self.a_b * self.lam_b * eb,
         )
+
+    def states(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        tau = np.asarray(tau, dtype=float)
+        x00, x01, ps0, ps1, pb0, pb1 = self._state
+        lam_s, lam_b = self.lam_s, self.lam_b
+        with np.errstate(under="ignore"):
+            ex_s, ex_b = np.exp(lam_s * tau), np.exp(lam_b * tau)
+            phi_s = tau if lam_s == 0.0 else np.expm1(lam_s * tau) / lam_s
+            phi_b = np.expm1(lam_b * tau) / lam_b
+        x = np.empty((tau.size, 2))
+        xd = np.empty((tau.size, 2))
+        x[:, 0] = x00 + (ps0 * phi_s + pb0 * phi_b)
+        x[:, 1] = x01 + (ps1 * phi_s + pb1 * phi_b)
+        xd[:, 0] = ps0 * ex_s + pb0 * ex_b
+        xd[:, 1] = ps1 * ex_s + pb1 * ex_b
+        return x, xd
 
     def _candidates(self) -> list[tuple[float, float, float]]:
         if self.a_b == 0.0 or self.a_s == 0.0:
@@ -231,11 +331,16 @@ class _TwoExponentials(_Second):
         return [(t, 0.0, self.span)] if 0.0 < t < self.span * (1 + 1e-9) + 1e-300 else []
 
 
-def closed_form(flow, e_b: float, c: np.ndarray, x0: np.ndarray, span: float) -> SegmentForm | None:
+def closed_form(
+    flow, e_b: float, c: np.ndarray, x0: np.ndarray, span: float, check: bool = True
+) -> SegmentForm | None:
     """The closed form of ``e = e_b - c x`` along ``flow`` from ``x0`` over ``[0, span]``.
 
     None for a loop that is not of second order, or where the closed form does not reproduce
-    the Taylor flow at the segment's end to ``1e-11`` of the error's scale.
+    the Taylor flow at the segment's end to ``1e-11`` of the error's scale. With ``check``
+    False that test is left to the caller (:func:`agrees_with_flow`, at the offset where the
+    caller stops using the form: the simulator's switching search checks at the switching
+    instant it finds).
     """
     if flow.n != 2 or not span > 0:
         return None
@@ -249,14 +354,18 @@ def closed_form(flow, e_b: float, c: np.ndarray, x0: np.ndarray, span: float) ->
     v0, v1 = m00 * x00 + m01 * x01 + b0, m10 * x00 + m11 * x01 + b1  # x'(0)
     e0 = e_b - (c0 * x00 + c1 * x01)
     y0 = -(c0 * v0 + c1 * v1)  # e'(0)
-    form: SegmentForm | None = None
+    form: _Second | None = None
     if k2 > 0.0:
         kappa = math.sqrt(k2)
         lam_b = sigma + math.copysign(kappa, sigma)
         lam_s = D / lam_b if lam_b != 0.0 else 0.0
         if lam_b != 0.0 and abs(lam_s) < abs(lam_b) / 16:
-            y1 = -(c0 * (m00 * v0 + m01 * v1) + c1 * (m10 * v0 + m11 * v1))  # e''(0)
+            w0, w1 = m00 * v0 + m01 * v1, m10 * v0 + m11 * v1  # x''(0) = M x'(0)
+            y1 = -(c0 * w0 + c1 * w1)  # e''(0)
             form = _TwoExponentials(span, sigma, k2, e0, lam_s, lam_b, y0, y1)
+            # the state: x = x0 + phi_s P_s f0 + phi_b P_b f0, P_b = (M - lam_s) / (lam_b - lam_s)
+            pb0, pb1 = (w0 - lam_s * v0) / (lam_b - lam_s), (w1 - lam_s * v1) / (lam_b - lam_s)
+            form._state = (x00, x01, v0 - pb0, v1 - pb1, pb0, pb1)
     if (
         form is None
         and D != 0.0
@@ -268,20 +377,45 @@ def closed_form(flow, e_b: float, c: np.ndarray, x0: np.ndarray, span: float) ->
         e_eq = e_b - (c0 * xe0 + c1 * xe1)
         p = e0 - e_eq
         form = _AboutEquilibrium(span, sigma, k2, e_eq, p, y0 - sigma * p)
+        # the state: x = x_eq + E (C P + S N P), P = x0 - x_eq, N = M - sigma (N^2 = k2),
+        # and its rate x' = E (C f + S N f), f = M x0 + b = M P
+        p0, p1 = x00 - xe0, x01 - xe1
+        q0, q1 = (m00 - sigma) * p0 + m01 * p1, m10 * p0 + (m11 - sigma) * p1
+        g0, g1 = (m00 - sigma) * v0 + m01 * v1, m10 * v0 + (m11 - sigma) * v1
+        form._state = (xe0, xe1, p0, p1, q0, q1, v0, v1, g0, g1)
     if form is None:
         return None
-    # The closed form must reproduce the Taylor flow at the segment's end.
-    y, yd = flow.output_at(x0, c, span)
-    e_end, ed_end = e_b - y, -yd
-    got_e, got_ed = form.e_rate(span)
-    scale = max(1.0, abs(e0), abs(e_end), abs(e_b))
-    rate_scale = max(1.0, abs(y0), abs(ed_end))
-    if not (
-        abs(got_e - e_end) <= _CHECK_RTOL * scale
-        and abs(got_ed - ed_end) <= _CHECK_RTOL * rate_scale
-    ):
+    form._start = (e0, y0)
+    if check and not agrees_with_flow(form, flow, e_b, c, x0, span):
         return None
     return form
+
+
+def agrees_with_flow(
+    form: SegmentForm,
+    flow,
+    e_b: float,
+    c: np.ndarray,
+    x0: np.ndarray,
+    tau: float,
+    output: Callable[[float], tuple[float, float]] | None = None,
+) -> bool:
+    """Whether ``form`` reproduces the Taylor flow's ``e`` and ``e'`` at offset ``tau`` to
+    ``1e-11`` of their scales (the check :func:`closed_form` makes at the segment's end).
+
+    ``output``, if given, is ``flow.output_fn(x0, c)`` (the same values as
+    ``flow.output_at(x0, c, .)``, with its anchors already computed).
+    """
+    y, yd = output(tau) if output is not None else flow.output_at(x0, c, tau)
+    e_end, ed_end = e_b - y, -yd
+    e0, y0 = form._start  # type: ignore[attr-defined]
+    got_e, got_ed = form.e_rate(tau)
+    scale = max(1.0, abs(e0), abs(e_end), abs(e_b))
+    rate_scale = max(1.0, abs(y0), abs(ed_end))
+    return (
+        abs(got_e - e_end) <= _CHECK_RTOL * scale
+        and abs(got_ed - ed_end) <= _CHECK_RTOL * rate_scale
+    )
 
 
 def sign_change_root(
@@ -303,13 +437,16 @@ def first_nonnegative(
     """Root of ``s`` in ``[lo, hi]`` with ``s(lo) < 0 <= s(hi)``, to rounding: the float where
     ``s`` turns non-negative (or its predecessor if ``s`` is at rounding level there).
 
-    ``f(t) -> (s, s')``; safeguarded Newton from ``guess`` (default: the middle of the bracket,
-    which for a monotone piece ending at a turning point, where ``s' = 0``, is safer than an
-    end).
+    ``f(t) -> (s, s')``, or ``(s, s', s'')``; safeguarded Newton's method (Halley's, cubically
+    convergent, given ``s''``) from ``guess`` (default: the middle of the bracket, which for
+    a monotone piece ending at a turning point, where ``s' = 0``, is safer than an end),
+    kept inside the bracket by bisection.
     """
     lo, hi = float(lo), float(hi)
     t = 0.5 * (lo + hi) if guess is None or not lo <= guess <= hi else float(guess)
-    s_t, sd_t = f(t)
+    v = f(t)
+    halley = len(v) == 3
+    s_t, sd_t = v[0], v[1]
     for _ in range(200):
         if s_t >= 0.0:
             hi = t
@@ -317,7 +454,13 @@ def first_nonnegative(
             lo = t
         if hi - lo <= 4 * _EPS * max(1.0, abs(hi)):
             break
-        t_new = t - s_t / sd_t if sd_t != 0.0 else 0.5 * (lo + hi)
+        if sd_t == 0.0:
+            t_new = 0.5 * (lo + hi)
+        elif halley:
+            den = 2.0 * sd_t * sd_t - s_t * v[2]
+            t_new = t - 2.0 * s_t * sd_t / den if den != 0.0 else t - s_t / sd_t
+        else:
+            t_new = t - s_t / sd_t
         if abs(t_new - t) <= 4 * _EPS * max(1.0, abs(t)):
             if s_t >= 0.0:
                 return t
@@ -326,7 +469,8 @@ def first_nonnegative(
         if not (lo < t_new < hi):
             t_new = 0.5 * (lo + hi)
         t = t_new
-        s_t, sd_t = f(t)
+        v = f(t)
+        s_t, sd_t = v[0], v[1]
         if s_t == 0.0:
             return t
     return hi

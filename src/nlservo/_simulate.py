@@ -28,7 +28,13 @@ from ._elements import Element
 from ._lti import AffineFlow, StateSpaceData, as_state_space
 from ._metrics import ResponseBase, SteadyOscillation, detect_oscillation
 from ._response import merge_times
-from ._segment_form import SegmentForm, TaylorForm, closed_form, first_nonnegative
+from ._segment_form import (
+    SegmentForm,
+    TaylorForm,
+    agrees_with_flow,
+    closed_form,
+    first_nonnegative,
+)
 from ._types import Plant
 from ._validate import finite
 
@@ -98,6 +104,8 @@ class Segment:
     flow: AffineFlow
     gain: float
     offset: float
+    # the segment's closed form (second order), when the switching search used one
+    _form: SegmentForm | None = field(default=None, repr=False, compare=False)
 
     def states(self, t: np.ndarray) -> np.ndarray:
         return self.flow.states(self.x0, np.asarray(t, dtype=float) - self.t0)
@@ -397,6 +405,139 @@ def _modal_search(
     return best
 
 
+def _closed_form_search(
+    loop: _Loop,
+    flow: AffineFlow,
+    branch: str,
+    x0: np.ndarray,
+    trs: Sequence,
+    span: float,
+    strict: bool,
+    derivs: Callable[[], list[tuple[float, float]]],
+) -> tuple[tuple[float, object] | None, SegmentForm | None] | None:
+    """The first switching of a second-order segment from its closed form, or None to leave
+    the search to the general one (:func:`_first_crossing` window by window).
+
+    The error on the segment is ``e(tau)`` in closed form (:func:`closed_form`), and its
+    turning points cut ``[0, span]`` into monotone pieces: a threshold is crossed on a piece
+    exactly when the piece's end values straddle it, so the first crossing of each transition
+    is bracketed in advance and found by Newton's method on the closed form, in Python
+    floats. That root is then refined on the exact (Taylor) flow inside a bracket a few ulps
+    wide whose end signs the flow confirms, as :func:`_refine_root` does: the switching
+    instant is the general search's to rounding. The closed form is checked against the flow
+    at the end of the stretch it decides (the switching, or ``span``), as
+    :func:`closed_form` checks it at a segment's end.
+
+    The start follows :func:`_first_crossing`'s rules: on the threshold (``|s(0)|`` within
+    the rounding tolerance) the first non-zero derivative decides whether the element
+    switches at once (offset 0) or the error leaves the threshold first. Left to the general
+    search: plants not of second order, unstable branches, transitions on the input's rate,
+    a start whose threshold test depends on the general search's grid (``|s(0)|`` between
+    1e-12 and 1e-12 of its largest value), a start on a threshold with every derivative zero,
+    a turning point within 1e-9 of a threshold (a near-grazing contact), a closed form that
+    fails its check and a root the exact flow does not confirm.
+
+    Returns ``(best, form)``: ``best`` is ``(tau, transition)`` or None (no switching up to
+    ``span``), ``form`` the closed form on the segment's span (None for an immediate switch).
+    """
+    if flow.n != 2 or any(tr.on_rate for tr in trs):
+        return None
+    if float(np.max(flow.eigenvalues.real)) > 0.0:
+        return None
+    e_b, c = loop.output(branch)
+    form = closed_form(flow, e_b, c, x0, span, False)
+    if form is None:
+        return None
+    cuts = [0.0, *form.turning_points(), span]
+    e_cut = [form.e(t) for t in cuts[1:]]
+    e_start = float(loop.e(x0, branch))
+    output = flow.output_fn(x0, c)
+    best: tuple[float, object] | None = None
+    for tr in trs:
+        d, thr = float(tr.direction), tr.threshold
+        s0 = d * (e_start - thr)
+        vals = [d * (v - thr) for v in e_cut]
+        s_max = max(abs(s0), *(abs(v) for v in vals))
+        if any(abs(v) <= 1e-9 * max(1.0, s_max) for v in vals[:-1]):
+            return None  # a turning point (nearly) on the threshold: a grazing contact
+        if strict:
+            on_threshold = abs(s0) <= _start_tol(loop, branch, x0, thr)
+        elif abs(s0) <= 1e-12:
+            on_threshold = True
+        elif abs(s0) <= 1e-12 * max(1.0, s_max):
+            return None  # on the threshold or not depends on the general search's grid
+        else:
+            on_threshold = False
+        if on_threshold:
+            lead = next((v for v, sc in _scaled_derivs(derivs, d, 0) if abs(v) > 1e-12 * sc), 0.0)
+            if lead > 0.0:
+                if best is None or 0.0 < best[0]:
+                    best = (0.0, tr)
+                continue
+            if lead == 0.0:
+                return None
+            s0 = max(s0, 0.0)
+        vals.insert(0, s0)
+        for i in range(len(cuts) - 1):
+            a, b = cuts[i], cuts[i + 1]
+            if best is not None and a >= best[0]:
+                break
+            s_a, s_b = vals[i], vals[i + 1]
+            if not (s_a < 0.0 <= s_b):
+                continue
+
+            def f_form(t: float, _d=d, _thr=thr) -> tuple[float, float, float]:
+                e, ed, edd = form.e_derivs(t)  # type: ignore[attr-defined]
+                return _d * (e - _thr), _d * ed, _d * edd
+
+            def f_exact(t: float, _d=d, _thr=thr) -> tuple[float, float]:
+                y, yd = output(t)
+                return _d * (e_b - y - _thr), -_d * yd
+
+            guess = a + (b - a) * (-s_a / (s_b - s_a))
+            tau = _confirmed_root(f_exact, first_nonnegative(f_form, a, b, guess), a, b)
+            if tau is None:
+                return None
+            if best is None or tau < best[0]:
+                best = (tau, tr)
+            break
+    tau_end = span if best is None else float(best[0])
+    if tau_end == 0.0:
+        return best, None
+    if not agrees_with_flow(form, flow, e_b, c, x0, tau_end, output):
+        return None
+    return best, form.with_span(tau_end)
+
+
+def _confirmed_root(
+    f_exact: Callable[[float], tuple[float, float]], t_m: float, a: float, b: float
+) -> float | None:
+    """The root of the exact ``s`` next to ``t_m`` (a root of an approximation of it in
+    ``[a, b]``): inside a bracket around ``t_m`` a few ulps wide (widened up to 1e12-fold)
+    whose end signs ``f_exact`` confirms, by :func:`_newton_bracketed`; None if the signs are
+    never confirmed."""
+    lo_ok = hi_ok = False
+    lo, hi = a, b
+    delta = 64 * np.finfo(float).eps * max(1.0, abs(t_m))
+    for _ in range(4):
+        if not lo_ok:
+            cand = t_m - delta
+            if cand <= a:
+                lo, lo_ok = a, True
+            elif f_exact(cand)[0] < 0.0:
+                lo, lo_ok = cand, True
+        if not hi_ok:
+            cand = t_m + delta
+            if cand >= b:
+                hi, hi_ok = b, True
+            elif f_exact(cand)[0] >= 0.0:
+                hi, hi_ok = cand, True
+        if lo_ok and hi_ok:
+            return _newton_bracketed(f_exact, lo, hi)
+        delta *= 1000.0
+    return None
+
+
 def _refine_root(
     f_modal: Callable[[float], tuple[float, float]],
     f_exact: Callable[[float], tuple[float, float]],
@@ -466,8 +607,30 @@ def _newton_bracketed(f: Callable[[float], tuple[float, float]], a: float, b: fl
     return hi
 
 
+_GRIDS: dict[float, np.ndarray] = {}
+
+
 def _grid_default(t_end: float) -> np.ndarray:
-    return np.linspace(0.0, t_end, 1001)
+    """1001 points on ``[0, t_end]`` (a fresh copy of a grid kept per ``t_end``)."""
+    grid = _GRIDS.get(t_end)
+    if grid is None:
+        if len(_GRIDS) > 64:
+            _GRIDS.clear()
+        grid = _GRIDS[t_end] = np.linspace(0.0, t_end, 1001)
+    return grid.copy()
+
+
+def _with_times(grid: np.ndarray, times: Sequence[float]) -> np.ndarray:
+    """``np.union1d(grid, times)`` for a strictly increasing finite ``grid`` and a few
+    ``times``: the times inserted where they belong, those already on the grid once."""
+    if not times:
+        return grid
+    new = np.array(sorted(set(times)), dtype=float)
+    at = np.searchsorted(grid, new)
+    on = np.zeros(new.size, dtype=bool)
+    inside = at < grid.size
+    on[inside] = grid[at[inside]] == new[inside]
+    return np.insert(grid, at[~on], new[~on])
 
 
 class _Pieces:
@@ -502,7 +665,9 @@ class _Pieces:
             seg = resp.segments[k]
             span = seg.t1 - seg.t0
             e_b, c = resp._loop.output(seg.branch)
-            form = closed_form(seg.flow, e_b, c, seg.x0, span) if span > 0 else None
+            form = seg._form  # checked by the switching search, on this segment's span
+            if form is None and span > 0:
+                form = closed_form(seg.flow, e_b, c, seg.x0, span)
             if form is None:  # not second order, or no well-conditioned closed form
                 # its turning points are searched for by _cut, when asked for
                 form = TaylorForm(seg.flow, e_b, c, seg.x0, max(span, 0.0), None)
@@ -576,10 +741,17 @@ class _Pieces:
                 if not (s_a < 0.0 <= s_b):
                     continue
                 form = self.form(k)
+                derivs = getattr(form, "e_derivs", None)
+                if derivs is not None:  # Halley's method on (e, e', e'')
 
-                def s(tau: float, _f=form, _d=float(d)) -> tuple[float, float]:
-                    e, ed = _f.e_rate(tau)
-                    return _d * (e - level), _d * ed
+                    def s(tau: float, _f=derivs, _d=float(d)) -> tuple[float, ...]:
+                        e, ed, edd = _f(tau)
+                        return _d * (e - level), _d * ed, _d * edd
+                else:
+
+                    def s(tau: float, _f=form, _d=float(d)) -> tuple[float, ...]:
+                        e, ed = _f.e_rate(tau)
+                        return _d * (e - level), _d * ed
 
                 guess = a + (b - a) * (-s_a / (s_b - s_a))  # regula falsi on the monotone piece
                 out.append(resp.segments[k].t0 + first_nonnegative(s, a, b, guess))
@@ -644,27 +816,38 @@ class Response(ResponseBase):
 
     def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        idx = self._locate(t)
         n = self.segments[0].x0.size
         x = np.empty((t.size, n))
         e = np.empty(t.size)
         edot = np.empty(t.size)
         u = np.empty(t.size)
-        if t.ndim == 1 and np.all(idx[1:] >= idx[:-1]):
+        sels: Iterable
+        if t.ndim == 1 and t.size and bool(np.all(t[1:] >= t[:-1])):
             # a sorted grid (the default one, or any non-decreasing t): each segment's points
-            # are one run, taken as a slice instead of a mask over the whole grid
-            ks, lo = np.unique(idx, return_index=True)
-            bounds = [*lo.tolist(), t.size]
-            runs = zip(ks.tolist(), bounds[:-1], bounds[1:], strict=True)
-            sels: Iterable = ((k, slice(a, b)) for k, a, b in runs)
+            # are one run, taken as a slice; the runs start where the segments do (the later
+            # segment at a switching instant, as _locate assigns it)
+            if t[0] < 0 or t[-1] > self.t_end * (1 + 1e-12):
+                raise ValueError(f"t must lie in [0, t_end] = [0, {self.t_end}]")
+            starts = [seg.t0 for seg in self.segments[1:]]
+            cut = [0, *np.searchsorted(t, starts, side="left").tolist(), t.size]
+            runs = enumerate(zip(cut[:-1], cut[1:], strict=True))
+            sels = ((k, slice(a, b)) for k, (a, b) in runs if b > a)
         else:
+            idx = self._locate(t)
             sels = ((k, idx == k) for k in np.unique(idx))
         for k, sel in sels:
             seg = self.segments[k]
-            xs = seg.states(t[sel])
-            x[sel] = xs
-            e[sel] = self._loop.e(xs, seg.branch)
-            edot[sel] = self._loop.edot(seg.flow, xs, seg.branch)
+            if seg._form is not None:  # the second-order closed form of the state
+                xs, xd = seg._form.states(t[sel] - seg.t0)  # type: ignore[attr-defined]
+                e0, c = self._loop.output(seg.branch)
+                x[sel] = xs
+                e[sel] = e0 - xs @ c
+                edot[sel] = -(xd @ c)
+            else:
+                xs = seg.states(t[sel])
+                x[sel] = xs
+                e[sel] = self._loop.e(xs, seg.branch)
+                edot[sel] = self._loop.edot(seg.flow, xs, seg.branch)
             u[sel] = seg.gain * e[sel] + seg.offset
         return x, e, edot, u
 
@@ -951,6 +1134,8 @@ def _error_derivatives(
     derivatives are combinations of these (Cayley-Hamilton): if all n vanish, e is constant.
     """
     c = loop.output(branch)[1]
+    if flow.n == 2:  # the same sums in Python floats (a switching of a second-order loop)
+        return _error_derivatives_2(c, flow.M, flow.b, x)
     w = flow.derivative(x)
     absM, absc = np.abs(flow.M), np.abs(c)
     # The rounding of M x + b is that of a state computed to rounding of its norm, not of the
@@ -961,6 +1146,26 @@ def _error_derivatives(
     for _ in range(flow.n):
         out.append((-float(c @ w), float(absc @ v)))
         w, v = flow.M @ w, absM @ v
+    return out
+
+
+def _error_derivatives_2(
+    c: np.ndarray, M: np.ndarray, b: np.ndarray, x: np.ndarray
+) -> list[tuple[float, float]]:
+    """:func:`_error_derivatives` for a second-order flow, in Python floats."""
+    (m00, m01), (m10, m11) = M.tolist()
+    c0, c1 = c.tolist()
+    b0, b1 = b.tolist()
+    x0, x1 = x.tolist()
+    w0, w1 = (x0 * m00 + x1 * m01) + b0, (x0 * m10 + x1 * m11) + b1
+    a00, a01, a10, a11 = abs(m00), abs(m01), abs(m10), abs(m11)
+    size = max(abs(x0), abs(x1), 0.0)
+    v0, v1 = (a00 + a01) * size + abs(b0), (a10 + a11) * size + abs(b1)
+    ac0, ac1 = abs(c0), abs(c1)
+    out = [(-(c0 * w0 + c1 * w1), ac0 * v0 + ac1 * v1)]
+    w0, w1 = m00 * w0 + m01 * w1, m10 * w0 + m11 * w1
+    v0, v1 = a00 * v0 + a01 * v1, a10 * v0 + a11 * v1
+    out.append((-(c0 * w0 + c1 * w1), ac0 * v0 + ac1 * v1))
     return out
 
 
@@ -1168,10 +1373,10 @@ def simulate(
         flow = loop.flow(branch)
         span = t_end - t_now
         best: tuple[float, object] | None = None
+        seg_form = None
+        fast = None
         if span > 0:
-            h = loop.scan_step(flow, span)
             trs = element.transitions(branch)
-            error_on = _error_evaluator(loop, flow, branch, x_now)
             # the derivatives at the start decide only a start on a threshold: on demand
             derivs_cache: list = []
 
@@ -1183,6 +1388,12 @@ def simulate(
             # At t = 0 the state is the caller's, not a computed switching state: it is on a
             # threshold only if e equals it to rounding (r = 1e-12 from rest is not r = 0).
             strict = t_now == 0.0 and branch0 is None
+            fast = _closed_form_search(loop, flow, branch, x_now, trs, span, strict, derivs)
+        if fast is not None:
+            best, seg_form = fast
+        elif span > 0:
+            h = loop.scan_step(flow, span)
+            error_on = _error_evaluator(loop, flow, branch, x_now)
             gs = []
             rate_on = None
             for tr in trs:
@@ -1252,7 +1463,9 @@ def simulate(
         if best is None:
             if span > 0:
                 _check_bounded(loop, flow, branch, x_now, t_now, t_end, t_end)
-            segments.append(Segment(t_now, t_end, x_now, branch, flow, br.gain, br.offset))
+            segments.append(
+                Segment(t_now, t_end, x_now, branch, flow, br.gain, br.offset, seg_form)
+            )
             break
         tau, tr = float(best[0]), best[1]
         immediate = immediate + 1 if tau == 0.0 else 0
@@ -1275,7 +1488,7 @@ def simulate(
         x_sw = flow.state(x_now, tau) if tau > 0 else x_now
         if not np.all(np.isfinite(x_sw)) or float(np.max(np.abs(x_sw))) > _HUGE:
             _check_bounded(loop, flow, branch, x_now, t_now, t_sw, t_end)
-        segments.append(Segment(t_now, t_sw, x_now, branch, flow, br.gain, br.offset))
+        segments.append(Segment(t_now, t_sw, x_now, branch, flow, br.gain, br.offset, seg_form))
         e_sw = float(loop.e(x_sw, branch))
         target = element.target_branch(tr, e_sw)  # a held output is set here, from the state
         if target != tr.target:
@@ -1341,7 +1554,7 @@ def simulate(
         t_now, x_now, branch = t_sw, x_sw, tr.target
 
     if grid is None:
-        grid = np.union1d(_grid_default(t_end), [ev.time for ev in events])
+        grid = _with_times(_grid_default(t_end), [ev.time for ev in events])
     resp = Response(
         plant=plant,
         element=element,
