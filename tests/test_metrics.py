@@ -380,3 +380,42 @@ def test_first_nonnegative_with_second_derivative_matches_newton():
     assert halley == pytest.approx(ref, abs=4e-16)
     assert halley == pytest.approx(newton, abs=4e-16)
     assert s3(halley)[0] >= 0.0 or s3(math.nextafter(halley, 2.0))[0] >= 0.0
+
+
+@pytest.mark.parametrize("zeta", [0.5, 1.0])
+def test_first_crossing_is_the_first_of_the_crossings(zeta):
+    d = {1.0: 0.055, 0.5: 0.215}[zeta]
+    for el in (Saturation(0.5), HysteresisLimiter(0.5, d), Linear()):
+        resp = simulate(hopkins(zeta), el, r=1.0, t_end=20.0)
+        for level in (0.9, 0.5, 0.1, 0.0, -0.05, 0.05, -2.0):
+            for direction in (-1, 1):
+                every = resp.crossings(level, direction)
+                first = resp.first_crossing(level, direction)
+                assert (first is None) == (every.size == 0)
+                if first is not None:
+                    assert first == every[0]
+    with pytest.raises(ValueError, match="direction"):
+        resp.first_crossing(0.5, 0)
+
+
+def test_turning_points_with_known_bracket_signs_are_those_of_the_sign_check():
+    # Complex poles: a turning point's full bracket t_k -+ pi/(2 w) has e' = -+(-1)^k R E at
+    # its ends, so the sign evaluation there is skipped; the roots must be those found with it.
+    from nlservo._segment_form import sign_change_root
+
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(300):
+        zeta, wn = rng.uniform(0.01, 0.99), rng.uniform(0.1, 5.0)
+        flow = AffineFlow([[0.0, 1.0], [-wn * wn, -2 * zeta * wn]], rng.normal(size=2))
+        form = closed_form(flow, 1.0, rng.normal(size=2), rng.normal(size=2), rng.uniform(1, 60))
+        if form is None or form.k2 >= 0:
+            continue
+        want = []
+        for guess, lo, hi in form._candidates():
+            t = sign_change_root(form.rate_accel, lo, hi, guess) if hi > lo else None
+            if t is not None and 0.0 < t < form.span and (not want or t > want[-1]):
+                want.append(t)
+        assert form.turning_points() == want
+        checked += len(want)
+    assert checked > 1000

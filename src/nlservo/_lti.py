@@ -221,6 +221,8 @@ class AffineFlow:
         self._aug = aug
         self.eigenvalues = np.linalg.eigvals(M) if n else np.zeros(0)
         self.spectral_radius = float(np.max(np.abs(self.eigenvalues))) if n else 0.0
+        # the largest real part of a mode (-inf without modes): > 0 unstable, >= 0 no decay
+        self.max_real = float(np.max(self.eigenvalues.real)) if n else -math.inf
         norm = float(np.max(np.abs(M).sum(axis=0))) if n else 0.0
         # A badly scaled realisation (python-control's companion form of a plant with poles
         # spread over decades has entries up to |p|^n) makes ||M|| >> the spectral radius and

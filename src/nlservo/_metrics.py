@@ -157,10 +157,16 @@ def step_metrics(response: ResponseLike, band: float = 0.05) -> StepMetrics:
     if change == 0.0:
         raise ValueError("the step is zero (e(0) equals the final error): set r != 0")
     sgn = 1.0 if change > 0 else -1.0
+    # a response that finds its first crossing alone (nlservo.Response) skips the later ones
+    first_crossing = getattr(response, "first_crossing", None)
+    if first_crossing is None:
+
+        def first_crossing(level: float, direction: int) -> float | None:
+            return _first(response.crossings(level, direction=direction))
 
     def first_at(frac: float) -> float:
         level = e_final + frac * change
-        hit = _first(response.crossings(level, direction=-int(sgn)))
+        hit = first_crossing(level, -int(sgn))
         if hit is None:
             raise ValueError(
                 f"the response does not reach {100 * (1 - frac):.0f} % of its change by "
@@ -204,7 +210,7 @@ def step_metrics(response: ResponseLike, band: float = 0.05) -> StepMetrics:
         first_entry = float(boundary[0])
 
     # First overshoot: the extremum after the first crossing of the final value.
-    zero_cross = _first(response.crossings(e_final, direction=-int(sgn)))
+    zero_cross = first_crossing(e_final, -int(sgn))
     overshoot, peak_time = 0.0, None
     if zero_cross is not None:
         turns = response.extrema(after=zero_cross)

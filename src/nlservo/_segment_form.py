@@ -23,7 +23,6 @@ to the Taylor flow with a grid search for the turning points.
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Callable, Sequence
 
@@ -35,6 +34,7 @@ __all__ = [
     "agrees_with_flow",
     "closed_form",
     "first_nonnegative",
+    "piece_guess",
     "sign_change_root",
 ]
 
@@ -151,7 +151,8 @@ class _Second(SegmentForm):
     def with_span(self, span: float) -> _Second:
         """The same closed form on ``[0, span]`` (``span`` at most the current one: a segment
         cut short by its switching)."""
-        out = copy.copy(self)
+        out = object.__new__(type(self))  # a shallow copy (copy.copy, without its protocol)
+        out.__dict__.update(self.__dict__)
         out.span = float(span)
         # the turning points are the zeros of e' in (0, span): those of the longer span
         # before the new end (a zero found there is one to rounding, whatever the bracket)
@@ -207,6 +208,30 @@ class _Second(SegmentForm):
             t = math.atanh(q) / self._kappa
         return [(t, 0.0, span)] if 0.0 < t < span * (1 + 1e-9) + 1e-300 else []
 
+    def _oriented(self) -> dict[float, float]:
+        """For complex poles, ``e' = R E sin(w t + psi)`` (``E = exp(sigma t)``): at the ends
+        of a candidate's full bracket ``t_k -+ pi / (2 w)`` the sine is ``-+(-1)^k``, so
+        ``e'`` there is ``-+(-1)^k R E``, of a sign rounding cannot flip while ``R E`` is a
+        normal number. ``{guess: orientation}`` of the candidates whose bracket lies inside
+        ``[0, span]`` (the others are checked by evaluation)."""
+        a, b, span = self.alpha, self.beta, self.span
+        w = self._omega
+        psi = math.atan2(a * w, b)
+        half = 0.5 * math.pi / w
+        amp = math.hypot(a, b / w)
+        out = {}
+        k = math.floor(psi / math.pi)
+        while True:
+            t = (k * math.pi - psi) / w
+            if t >= span + half:
+                break
+            lo, hi = t - half, t + half
+            expo = min(self.sigma * lo, self.sigma * hi)
+            if lo >= 0.0 and hi <= span and expo < 700.0 and amp * math.exp(expo) > 1e-290:
+                out[t] = 1.0 if k % 2 == 0 else -1.0
+            k += 1
+        return out
+
     def turning_points(self) -> list[float]:
         cached = self.__dict__.get("_turning")
         if cached is None:
@@ -215,10 +240,20 @@ class _Second(SegmentForm):
 
     def _find_turning_points(self) -> list[float]:
         out = []
+        oriented = self._oriented() if self.k2 < 0.0 else {}
         for guess, lo, hi in self._candidates():
             if hi <= lo:
                 continue
-            t = sign_change_root(self.rate_accel, lo, hi, guess)
+            sgn = oriented.get(guess)
+            if sgn is not None:  # the bracket's end signs are known: e' = +-R E there
+
+                def f(t: float, _s: float = sgn) -> tuple[float, float]:
+                    v, vd = self.rate_accel(t)
+                    return _s * v, _s * vd
+
+                t = first_nonnegative(f, lo, hi, guess)
+            else:
+                t = sign_change_root(self.rate_accel, lo, hi, guess)
             if t is not None and 0.0 < t < self.span and (not out or t > out[-1]):
                 out.append(t)
         return out
@@ -310,9 +345,14 @@ class _TwoExponentials(_Second):
         x00, x01, ps0, ps1, pb0, pb1 = self._state
         lam_s, lam_b = self.lam_s, self.lam_b
         with np.errstate(under="ignore"):
-            ex_s, ex_b = np.exp(lam_s * tau), np.exp(lam_b * tau)
-            phi_s = tau if lam_s == 0.0 else np.expm1(lam_s * tau) / lam_s
-            phi_b = np.expm1(lam_b * tau) / lam_b
+            # exp = expm1 + 1 (one rounding from the accurate expm1): one pass per mode
+            if lam_s == 0.0:  # an integrator: phi_s = tau, exp(0) = 1
+                ex_s, phi_s = 1.0, tau
+            else:
+                m1 = np.expm1(lam_s * tau)
+                ex_s, phi_s = m1 + 1.0, m1 / lam_s
+            m1 = np.expm1(lam_b * tau)
+            ex_b, phi_b = m1 + 1.0, m1 / lam_b
         x = np.empty((tau.size, 2))
         xd = np.empty((tau.size, 2))
         x[:, 0] = x00 + (ps0 * phi_s + pb0 * phi_b)
@@ -416,6 +456,24 @@ def agrees_with_flow(
         abs(got_e - e_end) <= _CHECK_RTOL * scale
         and abs(got_ed - ed_end) <= _CHECK_RTOL * rate_scale
     )
+
+
+def piece_guess(a: float, b: float, s_a: float, s_b: float, turn_a: bool, turn_b: bool) -> float:
+    """A starting point for the root of ``s`` on a monotone piece ``[a, b]`` with
+    ``s(a) < 0 <= s(b)``, from the shape the piece's ends imply: between two turning points
+    (``s' = 0`` at both ends) a half cosine, ``s = m - h cos(pi u)``; with one turning point
+    a parabola with its vertex there; else a straight line (regula falsi). Only a guess: the
+    root is refined on ``s`` itself."""
+    span, f = b - a, -s_a / (s_b - s_a)  # f in (0, 1]
+    if turn_a and turn_b:
+        u = math.acos(min(1.0, max(-1.0, 1.0 - 2.0 * f))) / math.pi
+    elif turn_b:
+        u = 1.0 - math.sqrt(1.0 - f)
+    elif turn_a:
+        u = math.sqrt(f)
+    else:
+        u = f
+    return a + span * u
 
 
 def sign_change_root(

@@ -34,6 +34,7 @@ from ._segment_form import (
     agrees_with_flow,
     closed_form,
     first_nonnegative,
+    piece_guess,
 )
 from ._types import Plant
 from ._validate import finite
@@ -50,6 +51,7 @@ __all__ = [
 
 _CHUNK = 32  # grid points evaluated per batch while searching for a switching instant
 _XTOL = 1e-15
+_EPS = float(np.finfo(float).eps)
 
 
 class ChatteringError(RuntimeError):
@@ -152,8 +154,19 @@ class _Loop:
     def flow(self, branch: str) -> AffineFlow:
         if branch not in self._flows:
             br = self.element.branches[branch]
-            A, B, C = self.ss.A, self.ss.B, self.ss.C
             a = self._alpha(branch)
+            # the flow depends on the plant and on the products below only: remembered per
+            # plant (its StateSpaceData, cached per plant object), the matrices built once
+            memo = self.ss.__dict__.get("_flow_memo")
+            if memo is None:
+                memo = {}
+                object.__setattr__(self.ss, "_flow_memo", memo)
+            mkey = (a * br.gain, a * (br.gain * self.r + br.offset))
+            hit = memo.get(mkey)
+            if hit is not None:
+                self._flows[branch] = hit
+                return hit
+            A, B, C = self.ss.A, self.ss.B, self.ss.C
             M = A - (a * br.gain) * np.outer(B, C)
             b = B * (a * (br.gain * self.r + br.offset))
             key = (M.shape[0], M.tobytes(), b.tobytes())
@@ -162,7 +175,9 @@ class _Loop:
                 if len(_FLOW_CACHE) > 512:
                     _FLOW_CACHE.clear()
                 flow = _FLOW_CACHE[key] = AffineFlow(M, b)
-            self._flows[branch] = flow
+            if len(memo) > 64:
+                memo.clear()
+            memo[mkey] = self._flows[branch] = flow
         return self._flows[branch]
 
     def e(self, x: np.ndarray, branch: str) -> np.ndarray:
@@ -442,7 +457,7 @@ def _closed_form_search(
     """
     if flow.n != 2 or any(tr.on_rate for tr in trs):
         return None
-    if float(np.max(flow.eigenvalues.real)) > 0.0:
+    if flow.max_real > 0.0:
         return None
     e_b, c = loop.output(branch)
     form = closed_form(flow, e_b, c, x0, span, False)
@@ -494,7 +509,7 @@ def _closed_form_search(
                 y, yd = output(t)
                 return _d * (e_b - y - _thr), -_d * yd
 
-            guess = a + (b - a) * (-s_a / (s_b - s_a))
+            guess = piece_guess(a, b, s_a, s_b, i > 0, i < len(cuts) - 2)
             tau = _confirmed_root(f_exact, first_nonnegative(f_form, a, b, guess), a, b)
             if tau is None:
                 return None
@@ -518,7 +533,7 @@ def _confirmed_root(
     never confirmed."""
     lo_ok = hi_ok = False
     lo, hi = a, b
-    delta = 64 * np.finfo(float).eps * max(1.0, abs(t_m))
+    delta = 64 * _EPS * max(1.0, abs(t_m))
     for _ in range(4):
         if not lo_ok:
             cand = t_m - delta
@@ -550,7 +565,7 @@ def _refine_root(
     t_m = _newton_bracketed(f_modal, a, b)
     lo, hi = a, b
     lo_ok = hi_ok = False
-    delta = 64 * np.finfo(float).eps * max(1.0, abs(t_m))
+    delta = 64 * _EPS * max(1.0, abs(t_m))
     for _ in range(4):
         if not lo_ok:
             cand = t_m - delta
@@ -582,7 +597,7 @@ def _newton_bracketed(f: Callable[[float], tuple[float, float]], a: float, b: fl
     lo, hi = float(a), float(b)
     t = hi
     s_t, sd_t = f(t)
-    eps = np.finfo(float).eps
+    eps = _EPS
     for _ in range(200):
         if s_t >= 0.0:
             hi = t
@@ -596,7 +611,7 @@ def _newton_bracketed(f: Callable[[float], tuple[float, float]], a: float, b: fl
             # t or its successor, else t itself (the root to the last digit).
             if s_t >= 0.0:
                 return t
-            t_up = float(np.nextafter(t, np.inf))
+            t_up = math.nextafter(t, math.inf)
             return t_up if f(t_up)[0] >= 0.0 else t
         if not (lo < t_new < hi):
             t_new = 0.5 * (lo + hi)
@@ -654,7 +669,7 @@ class _Pieces:
         self._edot0: list[float | None] = [None] * n  # e' at each segment's start
         # per segment: its pieces (offsets [a, b], e at both ends, first of its segment) and
         # its turning points of e (absolute times)
-        self._rows: list[list[tuple[float, float, float, float, bool]] | None] = [None] * n
+        self._rows: list[list[tuple[float, float, float, float, bool, bool]] | None] = [None] * n
         self._turns: list[list[float] | None] = [None] * n
 
     def form(self, k: int) -> SegmentForm:
@@ -701,8 +716,10 @@ class _Pieces:
         e_a = form.e_rate(0.0)[0]
         cuts = [0.0, *form.turning_points(), span]
         values = [e_a] + [form.e(tau) for tau in cuts[1:]]
+        last = len(cuts) - 2
         self._rows[k] = [
-            (cuts[i], cuts[i + 1], values[i], values[i + 1], i == 0) for i in range(len(cuts) - 1)
+            (cuts[i], cuts[i + 1], values[i], values[i + 1], i == 0, i == last)
+            for i in range(len(cuts) - 1)
         ]
         self._turns[k] = [seg.t0 + tau for tau in cuts[1:-1]]
 
@@ -722,14 +739,17 @@ class _Pieces:
         """Index of the segment that holds ``t`` (the later one at a switching instant)."""
         return min(max(bisect_right(self.starts, t) - 1, 0), len(self.starts) - 1)
 
-    def crossings(self, resp: Response, level: float, d: int) -> list[float]:
-        """Times where ``d (e - level)`` goes from negative to non-negative."""
+    def crossings(self, resp: Response, level: float, d: int, first: bool = False) -> list[float]:
+        """Times where ``d (e - level)`` goes from negative to non-negative, increasing (with
+        ``first``, only the first of them)."""
         out: list[float] = []
         for k in range(len(self.starts)):
+            if first and out:
+                break
             self._cut(k)
-            for a, b, e_a, e_b, first in self._rows[k]:  # type: ignore[union-attr]
+            for a, b, e_a, e_b, at_start, last in self._rows[k]:  # type: ignore[union-attr]
                 s_a, s_b = d * (e_a - level), d * (e_b - level)
-                if first and abs(s_a) <= 1e-12 * max(1.0, abs(s_a), abs(s_b)):
+                if at_start and abs(s_a) <= 1e-12 * max(1.0, abs(s_a), abs(s_b)):
                     # Starting on the level (a crossing exactly at the switching that began
                     # the segment): it counts if e moves through the level there; else the
                     # start is the non-negative side. Duplicates from the previous segment
@@ -737,6 +757,8 @@ class _Pieces:
                     sd = d * self.edot0(k)
                     if sd > 1e-12 * max(1.0, abs(sd)):
                         out.append(resp.segments[k].t0)
+                        if first:
+                            break
                     continue
                 if not (s_a < 0.0 <= s_b):
                     continue
@@ -753,8 +775,10 @@ class _Pieces:
                         e, ed = _f.e_rate(tau)
                         return _d * (e - level), _d * ed
 
-                guess = a + (b - a) * (-s_a / (s_b - s_a))  # regula falsi on the monotone piece
+                guess = piece_guess(a, b, s_a, s_b, not at_start, not last)
                 out.append(resp.segments[k].t0 + first_nonnegative(s, a, b, guess))
+                if first:
+                    break
         return out
 
 
@@ -908,6 +932,15 @@ class Response(ResponseBase):
             out.extend(pieces.crossings(self, level, d))
         return merge_times(out)
 
+    def first_crossing(self, level: float, direction: int) -> float | None:
+        """The first time where ``e`` crosses ``level`` in ``direction`` (+1 rising, -1
+        falling), or None: ``crossings(level, direction)[0]`` without the later crossings."""
+        if direction not in (-1, 1):
+            raise ValueError(f"direction must be -1 or +1, got {direction!r}")
+        level = finite("level", level)
+        hits = self._pieces().crossings(self, level, direction, first=True)
+        return float(hits[0]) if hits else None
+
     def crossings_of_rate(
         self, level: float = 0.0, *, after: float = 0.0, before: float | None = None
     ) -> np.ndarray:
@@ -1005,9 +1038,8 @@ class Response(ResponseBase):
 
     def _final_error(self) -> float:
         seg = self.segments[-1]
-        lam = seg.flow.eigenvalues
         xe = seg.flow.equilibrium()
-        if xe is None or np.any(np.real(lam) >= 0):
+        if xe is None or seg.flow.max_real >= 0:
             raise ValueError(
                 f"the loop has no stable equilibrium on its final branch {seg.branch!r}: "
                 "step metrics need a response that settles"
@@ -1186,9 +1218,9 @@ def _check_bounded(
 ) -> None:
     """Raise :class:`DivergenceError` if the segment from ``x0`` at ``t0`` to ``t1`` on ``branch``
     grows past ``_HUGE`` (or overflows): an unstable closed-loop mode that no switching stops."""
-    lam = flow.eigenvalues
-    if lam.size == 0 or float(np.max(lam.real)) <= 0.0:
+    if flow.max_real <= 0.0:  # (-inf without modes)
         return
+    lam = flow.eigenvalues
     with np.errstate(over="ignore", invalid="ignore"):
         x1 = flow.state(x0, t1 - t0)
     if np.all(np.isfinite(x1)) and float(np.max(np.abs(x1))) <= _HUGE:
@@ -1486,7 +1518,7 @@ def simulate(
             )
         t_sw = t_now + tau
         x_sw = flow.state(x_now, tau) if tau > 0 else x_now
-        if not np.all(np.isfinite(x_sw)) or float(np.max(np.abs(x_sw))) > _HUGE:
+        if not all(abs(v) <= _HUGE for v in x_sw.tolist()):  # (a NaN fails the test too)
             _check_bounded(loop, flow, branch, x_now, t_now, t_sw, t_end)
         segments.append(Segment(t_now, t_sw, x_now, branch, flow, br.gain, br.offset, seg_form))
         e_sw = float(loop.e(x_sw, branch))
