@@ -87,7 +87,7 @@ def _without_grazes(
     the response ends within the band: a peak on the edge to the last digit, where the level
     is met (a crossing) but not crossed back.
     """
-    out = list(boundary)
+    out = boundary.tolist()
     if out and out[-1] in exits:
         turns = response.extrema(after=out[-2] if len(out) >= 2 else 0.0, before=response.t_end)
         if turns.size:
@@ -198,7 +198,7 @@ def step_metrics(response: ResponseLike, band: float = 0.05) -> StepMetrics:
     boundary = _without_grazes(
         response,
         boundary,
-        {float(t) for part in exits for t in part},
+        set(np.concatenate(exits).tolist()),
         e_final,
         band,
         1e-12 * max(1.0, abs(change)),

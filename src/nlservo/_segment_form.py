@@ -125,28 +125,39 @@ class _Second(SegmentForm):
         hp, hm = 0.5 * math.exp((s + k) * tau), 0.5 * math.exp((s - k) * tau)
         return hp + hm, (hp - hm) / k
 
-    def _ecs_array(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_ecs` on an array of offsets (numpy's exponentials, the same formulas)."""
+    def _ecs_array(self, tau: np.ndarray) -> np.ndarray:
+        """:meth:`_ecs` on an array of offsets (numpy's exponentials, the same formulas), as
+        the rows of one (2, len(tau)) array."""
         k2, s = self.k2, self.sigma
+        out = np.empty((2, tau.size))
+        ec, es = out[0], out[1]
         with np.errstate(under="ignore"):
             if k2 < 0.0:
                 w = self._omega
+                wt = w * tau
                 ex = np.exp(s * tau)
-                return ex * np.cos(w * tau), ex * np.sin(w * tau) / w
+                np.multiply(ex, np.cos(wt), out=ec)
+                np.multiply(ex, np.sin(wt), out=es)
+                es /= w
+                return out
             if k2 == 0.0:
-                ex = np.exp(s * tau)
-                return ex, ex * tau
+                np.exp(s * tau, out=ec)
+                np.multiply(ec, tau, out=es)
+                return out
             k = self._kappa
             near = k * tau <= 1.0
-            if np.all(near):
+            if near.all():
                 ex = np.exp(s * tau)
-                return ex * np.cosh(k * tau), ex * np.sinh(k * tau) / k
+                np.multiply(ex, np.cosh(k * tau), out=ec)
+                np.multiply(ex, np.sinh(k * tau), out=es)
+                es /= k
+                return out
             tn = np.where(near, tau, 0.0)
             ex = np.exp(s * tn)
             hp, hm = 0.5 * np.exp((s + k) * tau), 0.5 * np.exp((s - k) * tau)
-            ec = np.where(near, ex * np.cosh(k * tn), hp + hm)
-            es = np.where(near, ex * np.sinh(k * tn) / k, (hp - hm) / k)
-            return ec, es
+            ec[:] = np.where(near, ex * np.cosh(k * tn), hp + hm)
+            es[:] = np.where(near, ex * np.sinh(k * tn) / k, (hp - hm) / k)
+            return out
 
     def with_span(self, span: float) -> _Second:
         """The same closed form on ``[0, span]`` (``span`` at most the current one: a segment
@@ -288,15 +299,11 @@ class _AboutEquilibrium(_Second):
         )
 
     def states(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ec, es = self._ecs_array(np.asarray(tau, dtype=float))
+        E = self._ecs_array(np.asarray(tau, dtype=float)).T  # columns E C, E S
         xe0, xe1, p0, p1, q0, q1, f0, f1, g0, g1 = self._state
-        x = np.empty((ec.size, 2))
-        xd = np.empty((ec.size, 2))
-        x[:, 0] = xe0 + (p0 * ec + q0 * es)
-        x[:, 1] = xe1 + (p1 * ec + q1 * es)
-        xd[:, 0] = f0 * ec + g0 * es
-        xd[:, 1] = f1 * ec + g1 * es
-        return x, xd
+        x = E @ np.array([[p0, p1], [q0, q1]])
+        x += (xe0, xe1)
+        return x, E @ np.array([[f0, f1], [g0, g1]])
 
 
 class _TwoExponentials(_Second):
@@ -344,22 +351,22 @@ class _TwoExponentials(_Second):
         tau = np.asarray(tau, dtype=float)
         x00, x01, ps0, ps1, pb0, pb1 = self._state
         lam_s, lam_b = self.lam_s, self.lam_b
+        phi = np.empty((2, tau.size))  # rows phi_s, phi_b
+        ex = np.empty((2, tau.size))  # rows exp(lam_s tau), exp(lam_b tau)
         with np.errstate(under="ignore"):
             # exp = expm1 + 1 (one rounding from the accurate expm1): one pass per mode
-            if lam_s == 0.0:  # an integrator: phi_s = tau, exp(0) = 1
-                ex_s, phi_s = 1.0, tau
-            else:
-                m1 = np.expm1(lam_s * tau)
-                ex_s, phi_s = m1 + 1.0, m1 / lam_s
-            m1 = np.expm1(lam_b * tau)
-            ex_b, phi_b = m1 + 1.0, m1 / lam_b
-        x = np.empty((tau.size, 2))
-        xd = np.empty((tau.size, 2))
-        x[:, 0] = x00 + (ps0 * phi_s + pb0 * phi_b)
-        x[:, 1] = x01 + (ps1 * phi_s + pb1 * phi_b)
-        xd[:, 0] = ps0 * ex_s + pb0 * ex_b
-        xd[:, 1] = ps1 * ex_s + pb1 * ex_b
-        return x, xd
+            for i, lam in enumerate((lam_s, lam_b)):
+                if lam == 0.0:  # an integrator: phi = tau, exp(0) = 1
+                    phi[i] = tau
+                    ex[i] = 1.0
+                else:
+                    np.expm1(lam * tau, out=ex[i])
+                    np.divide(ex[i], lam, out=phi[i])
+                    ex[i] += 1.0
+        P = np.array([[ps0, ps1], [pb0, pb1]])
+        x = phi.T @ P
+        x += (x00, x01)
+        return x, ex.T @ P
 
     def _candidates(self) -> list[tuple[float, float, float]]:
         if self.a_b == 0.0 or self.a_s == 0.0:

@@ -790,7 +790,9 @@ class Response(ResponseBase):
     ----------
     t, e, edot, u, c : ndarray
         The response on the output grid (the requested grid, or 1001 points plus the switching
-        instants).
+        instants); on a second-order segment from the closed form of the state, elsewhere
+        from the Taylor flow that ``x_at``, ``e_at`` and friends evaluate (the two agree to
+        rounding).
     x : ndarray, shape (len(t), n)
         Plant states on the grid.
     events : tuple of Event
@@ -838,7 +840,12 @@ class Response(ResponseBase):
         starts = np.array([s.t0 for s in self.segments])
         return np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(self.segments) - 1)
 
-    def _evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _evaluate(
+        self, t: np.ndarray, closed: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(x, e, edot, u)`` at the times ``t``: on the Taylor flow of each segment, or,
+        with ``closed`` (the output grid of :func:`simulate`), from the closed form of the
+        state where the switching search left one (second order; the same to rounding)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         n = self.segments[0].x0.size
         x = np.empty((t.size, n))
@@ -846,7 +853,7 @@ class Response(ResponseBase):
         edot = np.empty(t.size)
         u = np.empty(t.size)
         sels: Iterable
-        if t.ndim == 1 and t.size and bool(np.all(t[1:] >= t[:-1])):
+        if t.ndim == 1 and t.size and bool((t[1:] >= t[:-1]).all()):
             # a sorted grid (the default one, or any non-decreasing t): each segment's points
             # are one run, taken as a slice; the runs start where the segments do (the later
             # segment at a switching instant, as _locate assigns it)
@@ -861,7 +868,7 @@ class Response(ResponseBase):
             sels = ((k, idx == k) for k in np.unique(idx))
         for k, sel in sels:
             seg = self.segments[k]
-            if seg._form is not None:  # the second-order closed form of the state
+            if closed and seg._form is not None:  # the second-order closed form of the state
                 xs, xd = seg._form.states(t[sel] - seg.t0)  # type: ignore[attr-defined]
                 e0, c = self._loop.output(seg.branch)
                 x[sel] = xs
@@ -1602,6 +1609,6 @@ def simulate(
         c=np.empty(0),
         _loop=loop,
     )
-    x, e, edot, u = resp._evaluate(grid)
+    x, e, edot, u = resp._evaluate(grid, closed=True)
     resp.x, resp.e, resp.edot, resp.u, resp.c = x, e, edot, u, r - e
     return resp
