@@ -572,3 +572,25 @@ def test_error_derivatives_of_a_second_order_flow_in_floats():
         want.append((-float(c @ w), float(np.abs(c) @ v)))
         w, v = M @ w, np.abs(M) @ v
     np.testing.assert_allclose(_error_derivatives_2(c, M, b, x), want, rtol=1e-15)
+
+
+def test_switchings_in_the_first_window_are_the_general_searchs_to_the_last_bit(monkeypatch):
+    # Hopkins' 27 responses switch within the general search's first window, where the fast
+    # path refines its closed-form root on the same grid cell: the same instants, bit for bit.
+    cases = [
+        (hopkins(z), el, e0)
+        for z, d in ((0.8, 0.14), (1.0, 0.055), (0.5, 0.215))
+        for e0 in (1.0, 0.8, 0.6)
+        for el in (Saturation(0.5), HysteresisLimiter(0.5, d), Linear())
+    ]
+    fast = [simulate(p, el, r=e0, t_end=20.0) for p, el, e0 in cases]
+    with monkeypatch.context() as mp:
+        _general_only(mp)
+        slow = [simulate(p, el, r=e0, t_end=20.0) for p, el, e0 in cases]
+    times = [
+        (a.time, b.time)
+        for f, s in zip(fast, slow, strict=True)
+        for a, b in zip(f.events, s.events, strict=True)
+    ]
+    assert len(times) == 18
+    assert all(a == b for a, b in times)

@@ -467,6 +467,9 @@ def _closed_form_search(
     e_cut = [form.e(t) for t in cuts[1:]]
     e_start = float(loop.e(x0, branch))
     output = flow.output_fn(x0, c)
+    # the general search's first window and grid (its roots are refined on those cells)
+    h = loop.scan_step(flow, span)
+    w_first = min(span, _CHUNK * h)
     best: tuple[float, object] | None = None
     for tr in trs:
         d, thr = float(tr.direction), tr.threshold
@@ -510,7 +513,11 @@ def _closed_form_search(
                 return _d * (e_b - y - _thr), -_d * yd
 
             guess = piece_guess(a, b, s_a, s_b, i > 0, i < len(cuts) - 2)
-            tau = _confirmed_root(f_exact, first_nonnegative(f_form, a, b, guess), a, b)
+            t_m = first_nonnegative(f_form, a, b, guess)
+            limit = w_first if best is None else min(w_first, float(best[0]))
+            tau = _cell_root(f_exact, t_m, h, limit, s_max)
+            if tau is None:
+                tau = _confirmed_root(f_exact, t_m, a, b)
             if tau is None:
                 return None
             if best is None or tau < best[0]:
@@ -522,6 +529,35 @@ def _closed_form_search(
     if not agrees_with_flow(form, flow, e_b, c, x0, tau_end, output):
         return None
     return best, form.with_span(tau_end)
+
+
+def _cell_root(
+    f_exact: Callable[[float], tuple[float, float]],
+    t_m: float,
+    h: float,
+    limit: float,
+    scale: float,
+) -> float | None:
+    """The root of the exact ``s`` next to ``t_m`` as the general search finds it in its
+    first window, or None: there it scans the offsets ``k h`` up to ``limit`` and refines a
+    root by :func:`_newton_bracketed` on the grid cell whose end signs straddle it, so the
+    same cell gives the same root to the last bit. Only a plain sign change of ``s`` across
+    the cell, with neither end within 1e-12 of ``scale`` of the threshold (where the
+    general search's batched evaluation could read the sign otherwise) and ``t_m`` away from
+    the grid points and from 0 (a start on the threshold)."""
+    if not 0.0 < t_m < limit:
+        return None
+    k = math.floor(t_m / h)
+    a, b = h * k, h * (k + 1)
+    if b >= limit:
+        b = limit
+    if not a < t_m < b or a <= 0.0:
+        return None
+    s_a, s_b = f_exact(a)[0], f_exact(b)[0]
+    tiny = 1e-12 * max(1.0, scale)
+    if not (s_a < -tiny and s_b > tiny):
+        return None
+    return _newton_bracketed(f_exact, a, b)
 
 
 def _confirmed_root(
