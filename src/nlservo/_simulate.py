@@ -560,47 +560,15 @@ def _cell_root(
     return _newton_bracketed(f_exact, a, b)
 
 
-def _confirmed_root(
+def _confirmed_bracket(
     f_exact: Callable[[float], tuple[float, float]], t_m: float, a: float, b: float
-) -> float | None:
-    """The root of the exact ``s`` next to ``t_m`` (a root of an approximation of it in
-    ``[a, b]``): inside a bracket around ``t_m`` a few ulps wide (widened up to 1e12-fold)
-    whose end signs ``f_exact`` confirms, by :func:`_newton_bracketed`; None if the signs are
-    never confirmed."""
+) -> tuple[float, bool, float, bool]:
+    """``(lo, lo_ok, hi, hi_ok)``: the ends of a bracket around ``t_m`` (a root of an
+    approximation of the exact ``s`` in ``[a, b]``), a few ulps wide and widened up to
+    1e12-fold until ``f_exact`` confirms each end's sign (``s(lo) < 0 <= s(hi)``); an end that
+    reaches ``a`` or ``b`` counts as confirmed, one never confirmed is returned with False."""
     lo_ok = hi_ok = False
     lo, hi = a, b
-    delta = 64 * _EPS * max(1.0, abs(t_m))
-    for _ in range(4):
-        if not lo_ok:
-            cand = t_m - delta
-            if cand <= a:
-                lo, lo_ok = a, True
-            elif f_exact(cand)[0] < 0.0:
-                lo, lo_ok = cand, True
-        if not hi_ok:
-            cand = t_m + delta
-            if cand >= b:
-                hi, hi_ok = b, True
-            elif f_exact(cand)[0] >= 0.0:
-                hi, hi_ok = cand, True
-        if lo_ok and hi_ok:
-            return _newton_bracketed(f_exact, lo, hi)
-        delta *= 1000.0
-    return None
-
-
-def _refine_root(
-    f_modal: Callable[[float], tuple[float, float]],
-    f_exact: Callable[[float], tuple[float, float]],
-    a: float,
-    b: float,
-) -> float:
-    """Root of the exact ``s`` in ``[a, b]``: Newton's method on the modal form first (cheap,
-    accurate to ``cond(V) eps``), then on the exact flow inside a bracket around that root
-    whose end signs the exact flow confirms; the whole cell if they are never confirmed."""
-    t_m = _newton_bracketed(f_modal, a, b)
-    lo, hi = a, b
-    lo_ok = hi_ok = False
     delta = 64 * _EPS * max(1.0, abs(t_m))
     for _ in range(4):
         if not lo_ok:
@@ -618,11 +586,31 @@ def _refine_root(
         if lo_ok and hi_ok:
             break
         delta *= 1000.0
-    if not lo_ok:
-        lo = a
-    if not hi_ok:
-        hi = b
-    return _newton_bracketed(f_exact, lo, hi)
+    return lo, lo_ok, hi, hi_ok
+
+
+def _confirmed_root(
+    f_exact: Callable[[float], tuple[float, float]], t_m: float, a: float, b: float
+) -> float | None:
+    """The root of the exact ``s`` next to ``t_m`` (a root of an approximation of it in
+    ``[a, b]``), by :func:`_newton_bracketed` inside :func:`_confirmed_bracket`; None if the
+    bracket's signs are never confirmed."""
+    lo, lo_ok, hi, hi_ok = _confirmed_bracket(f_exact, t_m, a, b)
+    return _newton_bracketed(f_exact, lo, hi) if lo_ok and hi_ok else None
+
+
+def _refine_root(
+    f_modal: Callable[[float], tuple[float, float]],
+    f_exact: Callable[[float], tuple[float, float]],
+    a: float,
+    b: float,
+) -> float:
+    """Root of the exact ``s`` in ``[a, b]``: Newton's method on the modal form first (cheap,
+    accurate to ``cond(V) eps``), then on the exact flow inside a bracket around that root
+    whose end signs the exact flow confirms (:func:`_confirmed_bracket`); an end never
+    confirmed falls back to the cell's own end."""
+    lo, lo_ok, hi, hi_ok = _confirmed_bracket(f_exact, _newton_bracketed(f_modal, a, b), a, b)
+    return _newton_bracketed(f_exact, lo if lo_ok else a, hi if hi_ok else b)
 
 
 def _newton_bracketed(f: Callable[[float], tuple[float, float]], a: float, b: float) -> float:
