@@ -1085,29 +1085,96 @@ def _locus_dead_zone_normal(ss, element: Relay, r: float, T: float) -> list[Osci
         if out is None:
             continue
         cyc, x0, taus, reason = out
-        # continuation in r from 0 to the requested value
-        r_now, step = 0.0, r / 8 if r != 0 else 0.0
-        failed = False
-        while r_now != r:
-            r_try = r if abs(r - r_now) <= abs(step) else r_now + step
-            try:
-                cyc_t = _Cycle(ss, element, r_try, branches)
-                x_t, t_t = cyc_t.solve(x0, taus)
-            except (RuntimeError, np.linalg.LinAlgError):
-                step *= 0.5
-                if abs(step) < 1e-6 * max(1.0, abs(r)):
-                    failed = True
-                    break
-                continue
-            cyc, x0, taus, r_now = cyc_t, x_t, t_t, r_try
-            step *= 1.5
-        if failed:
+        out = _continue_in_r(ss, element, branches, cyc, x0, taus, r)
+        if out is None:
             continue
+        cyc, x0, taus = out
         reason = cyc.validate(x0, taus)
         if reason:
             continue
         results.append(_result_from_cycle(cyc, x0, taus, "normal", "locus"))
     return _dedupe(results)
+
+
+def _smallest_singular(cyc: _Cycle, x0: np.ndarray, taus: np.ndarray) -> float:
+    """Smallest singular value of the shooting Jacobian at an accepted cycle."""
+    J = cyc._residual_lazy(np.concatenate([x0, taus]))[1]()
+    return float(np.linalg.svd(J, compute_uv=False)[-1])
+
+
+def _continue_in_r(
+    ss: StateSpaceData,
+    element: Element,
+    branches: list[str],
+    cyc: _Cycle,
+    x0: np.ndarray,
+    taus: np.ndarray,
+    r: float,
+    detect_end: bool = True,
+) -> tuple[_Cycle, np.ndarray, np.ndarray] | None:
+    """Continue the exact cycle ``(x0, taus)`` of ``cyc`` (at ``cyc.r``) in r to ``r``.
+
+    Natural continuation: the step starts at an eighth of the distance, grows by 1.5 after a
+    solved step and halves after a failed one; the branch is given up (None) when the step
+    falls below ``1e-6 max(1, |r|)``.
+
+    With ``detect_end``, a failed step also checks whether the branch ends well short of
+    ``r``. At a fold in r the smallest singular value ``s`` of the shooting Jacobian vanishes
+    like ``sqrt(r_f - r)`` (concave in r, so the secant through the last two solved points,
+    on a branch where ``s`` decreases, reaches zero at an ``r_e`` beyond the fold); where the
+    cycle's period diverges (an off interval growing as the cycle approaches the rest point
+    at the dead zone's edge, as the narrow-pulse branch does at ``r = delta``) it vanishes
+    about linearly, so the secant's zero is close to the end. When the failed trial point lies
+    beyond ``r_e``, and ``r`` beyond ``r_e`` by at least the distance from the last solved
+    point to ``r_e``, the halving could only creep up to the end (about 20 failed Newton
+    solves, most of the cost of a call) and then give up: the branch is given up at once,
+    with the same verdict (None). The halving could differ only if a Newton solve from near
+    the end jumped onto another branch; tests/test_dead_zone_continuation.py compares both
+    on every branch of a set of loops and biases.
+
+    Parameters
+    ----------
+    ss, element, branches
+        The loop and the cycle's branch sequence.
+    cyc, x0, taus
+        The solved cycle to start from (``cyc.r`` its r).
+    r
+        The target bias.
+    detect_end
+        Give up early on a branch that ends short of ``r`` (see above); False gives the plain
+        halving.
+
+    Returns
+    -------
+    tuple or None
+        ``(cyc, x0, taus)`` at ``r``; None when the branch could not be continued to ``r``.
+    """
+    r_now = cyc.r
+    step = (r - r_now) / 8
+    hist: list[tuple[float, float]] = []  # (r, smallest singular value) at solved points
+    while r_now != r:
+        r_try = r if abs(r - r_now) <= abs(step) else r_now + step
+        try:
+            cyc_t = _Cycle(ss, element, r_try, branches)
+            x_t, t_t = cyc_t.solve(x0, taus)
+        except (RuntimeError, np.linalg.LinAlgError):
+            if detect_end and len(hist) >= 2 and hist[-1][0] == r_now:
+                (ra, sa), (rb, sb) = hist[-2], hist[-1]
+                if 0 < sb < sa:
+                    r_end = rb + sb * (rb - ra) / (sa - sb)
+                    sgn = 1.0 if r > r_now else -1.0
+                    gap = sgn * (r_end - r_now)
+                    if sgn * (r_try - r_end) > 0 and sgn * (r - r_end) >= gap:
+                        return None
+            step *= 0.5
+            if abs(step) < 1e-6 * max(1.0, abs(r)):
+                return None
+            continue
+        cyc, x0, taus, r_now = cyc_t, x_t, t_t, r_try
+        if detect_end:
+            hist.append((r_now, _smallest_singular(cyc, x0, taus)))
+        step *= 1.5
+    return cyc, x0, taus
 
 
 def _sat_locus(ss, element: Saturation, r: float, T: float) -> list[Oscillation]:
