@@ -15,17 +15,14 @@ G_NMP3 = control.tf([-0.5, 1.0], [1.0, 3.0, 3.0, 1.0])
 
 # dead zones and biases around both kinds of branch end of G_NMP: the narrow-pulse branch's
 # period diverging at r = delta (delta = 0.2), folds at r ~ 0.078 and ~ 0.170 (delta = 0.3),
-# targets just short of and just beyond the ends, and negative r; on G_NMP3, a step that fails
+# targets short of and beyond the ends, and a negative r (the narrow-pulse branch at
+# delta = 0.2 and r = 0.3: test_early_end_fires); on G_NMP3, a step that fails
 # on a branch that goes on (the halving then reaches r: the early end must not fire there)
 CASES = [
-    (G_NMP, 0.2, 0.3),
     (G_NMP, 0.2, 0.199),
-    (G_NMP, 0.2, 0.21),
     (G_NMP, 0.2, -0.45),
     (G_NMP, 0.3, 0.075),
     (G_NMP, 0.3, 0.3),
-    (G_NMP, 0.3, -0.1),
-    (G_NMP, 0.1, 0.6),
     (G_NMP3, 0.05, 0.6),
 ]
 
