@@ -87,3 +87,29 @@ def test_integrate_args_and_bad_input():
         integrate(f, (0.0, 1.0), [1.0], SmallRadau, t_eval=[0.5], dense_output=True)
     with pytest.raises(ValueError, match="kind"):
         StepDense([0.0, 1.0], "rk45", [0.0], [1.0], [[0.0]], [[[0.0] * 3]])
+
+
+def test_dop853_dense_stages_are_computed_when_read_and_equal_solve_ivps():
+    # the DOP853 interpolants wait until a call reads their step; then they are scipy's F
+    kw = dict(rtol=1e-10, atol=1e-12, dense_output=True, list_fun=_osc)
+    a = integrate(_osc, (0.0, 20.0), [1.0, 0.0], SmallDOP853, **kw)
+    b = solve_ivp(_osc, (0.0, 20.0), [1.0, 0.0], method=SmallDOP853, **kw)
+    assert a.nfev == b.nfev  # counted as solve_ivp does, computed or not
+    steps = a.sol.n_segments
+    assert steps == len(b.sol.interpolants) > 50 and len(a.sol._pending) == steps
+    tt = np.linspace(10.0, 20.0, 501)  # the second half only
+    np.testing.assert_allclose(a.sol(tt), b.sol(tt), rtol=1e-13, atol=1e-14)
+    read = set(np.unique(a.sol._segments(tt)).tolist())
+    assert set(a.sol._pending) == set(range(steps)) - read and 0 in a.sol._pending
+    for k in sorted(read):
+        np.testing.assert_array_equal(a.sol.coef[k], b.sol.interpolants[k].F)
+    # a scalar query fills its own step; the rest on a full array call
+    k0 = int(np.searchsorted(b.t, 3.3)) - 1
+    np.testing.assert_allclose(a.sol(3.3), b.sol(3.3), rtol=1e-13, atol=1e-14)
+    assert k0 not in a.sol._pending
+    np.testing.assert_allclose(a.sol(b.t), b.sol(b.t), rtol=1e-13, atol=1e-14)
+    assert not a.sol._pending
+    for k in range(steps):
+        np.testing.assert_array_equal(a.sol.coef[k], b.sol.interpolants[k].F)
+    with pytest.raises(ValueError, match="pending"):
+        StepDense([0.0, 1.0], "radau", [0.0], [1.0], [[0.0]], [[[0.0] * 3]], pending={0: None})

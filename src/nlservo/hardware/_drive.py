@@ -46,12 +46,20 @@ class StepDense:
     y_old : array_like
         State at each step's start, shape ``(steps, n)``.
     coef : array_like
-        ``Q`` (``(steps, n, 3)``) or ``F`` (``(steps, 7, n)``).
+        ``Q`` (``(steps, n, 3)``) or ``F`` (``(steps, 7, n)``); the rows of the steps in
+        ``pending`` are placeholders.
+    pending : dict, optional
+        DOP853 only: ``{step: (dense, args)}`` for steps whose coefficients are computed when
+        a call first reads them, as ``F = dense(*args)`` (``SmallDOP853``'s dense-output
+        stages: the same function on the same numbers as at the step, hence the same ``F``).
+        A run whose first half is never read skips three right-hand sides per unread step.
     """
 
-    def __init__(self, ts, kind: str, t_old, h, y_old, coef) -> None:
+    def __init__(self, ts, kind: str, t_old, h, y_old, coef, *, pending=None) -> None:
         if kind not in ("radau", "dop853"):
             raise ValueError(f"kind must be 'radau' or 'dop853', got {kind!r}")
+        if pending and kind != "dop853":
+            raise ValueError("pending coefficients are for kind 'dop853' only")
         self.ts = np.asarray(ts, dtype=float)
         self.kind = kind
         self.t_old = np.asarray(t_old, dtype=float)
@@ -64,10 +72,23 @@ class StepDense:
         self.t_min, self.t_max = float(self.ts[0]), float(self.ts[-1])
         self.ascending = True
         self._ts_list = self.ts.tolist()
+        self._pending = dict(pending) if pending else {}
+
+    def _fill(self, steps) -> None:
+        """Compute the pending coefficients of ``steps`` (int or index array)."""
+        if not self._pending:
+            return
+        for k in np.unique(np.asarray(steps)).tolist():
+            job = self._pending.pop(k, None)
+            if job is not None:
+                dense, args = job
+                self.coef[k] = dense(*args)
 
     def _segments(self, t: np.ndarray) -> np.ndarray:
         s = np.searchsorted(self.ts, t, side="left") - 1
-        return np.clip(s, 0, self.n_segments - 1)
+        s = np.clip(s, 0, self.n_segments - 1)
+        self._fill(s)
+        return s
 
     def __call__(self, t):
         """The state at ``t`` (float: shape ``(n,)``; 1-D array: shape ``(n, len(t))``)."""
@@ -98,6 +119,8 @@ class StepDense:
 
     def _single(self, t: float) -> np.ndarray:
         k = min(max(bisect_left(self._ts_list, t) - 1, 0), self.n_segments - 1)
+        if k in self._pending:
+            self._fill(k)
         x = (t - self.t_old[k]) / self.h[k]
         if self.kind == "radau":
             q = self.coef[k]
@@ -229,6 +252,10 @@ def integrate(
     else:
         ts, ys = [], []
     seg_t_old, seg_h, seg_y, seg_c = [], [], [], []
+    # DOP853's dense-output stages wait until the interpolant is read (pending steps)
+    lazy = dense_output and isinstance(solver, SmallDOP853)
+    pending = {}
+    empty_f = [[0.0] * solver.n for _ in range(7)]
 
     if events is not None:
         events, max_events, event_dir = prepare_events(events)
@@ -252,7 +279,7 @@ def integrate(
             status = -1
             break
         t_old, t = solver.t_old, solver.t
-        coefs = _step_coefficients(solver, dense_output)
+        coefs = _step_coefficients(solver, dense_output and not lazy)
         y = solver._yl
         if events is not None:
             y_arr = solver.y
@@ -285,6 +312,14 @@ def integrate(
                 ts.append(t)
                 ys.append(y)
                 if dense_output:
+                    if coefs is None:  # a DOP853 step: its three stages when read
+                        pending[len(seg_c)] = (
+                            solver._dense,
+                            (solver._lf, t_old, solver._yold_l, solver._yl, solver._fl,
+                             solver._Kl, solver.h_previous),
+                        )  # fmt: skip
+                        solver.nfev += 3  # counted at the step, as solve_ivp does
+                        coefs = solver._yold_l, empty_f, t - t_old
                     yo, c, h = coefs
                     seg_t_old.append(t_old)
                     seg_h.append(h)
@@ -315,7 +350,7 @@ def integrate(
     sol = None
     if dense_output:
         kind = "radau" if isinstance(solver, SmallRadau) else "dop853"
-        sol = StepDense(ts_arr, kind, seg_t_old, seg_h, seg_y, seg_c)
+        sol = StepDense(ts_arr, kind, seg_t_old, seg_h, seg_y, seg_c, pending=pending)
     return OdeResult(
         t=ts_arr,
         y=ys_arr,
