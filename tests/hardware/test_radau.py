@@ -216,3 +216,46 @@ def test_small_radau_num_jac_matches_scipy_on_a_refined_column():
     )  # fmt: skip
     np.testing.assert_array_equal(np.array(got), ref)
     np.testing.assert_array_equal(np.array(solver._jac_factor_l), factor)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 6])
+def test_small_radau_generated_factor_is_lu_factor(n):
+    # MU / h - J and its LU written out for the size: _lu_factor's factors and pivots bit for
+    # bit (pivoting exercised: J dominated off the diagonal), and scipy's lu_factor to rounding
+    from scipy.linalg import lu_factor
+
+    from nlservo.hardware._radau import (
+        _MU_COMPLEX,
+        _MU_REAL,
+        _factor_function,
+        _factor_source,
+        _lu_factor,
+    )
+
+    assert f"J_{n - 1}_{n - 1}" in _factor_source(n) and f"J_{n}_" not in _factor_source(n)
+    rng = np.random.default_rng(n)
+    swaps = 0
+    for h in (1e-4, 0.3, 7.0):
+        J = (rng.standard_normal((n, n)) * 10.0 ** rng.uniform(-2, 4, (n, n))).tolist()
+        J[0][0] = 0.0  # an exact zero in the matrix
+        mr, mc = _MU_REAL / h, _MU_COMPLEX / h
+        got_r, got_c = _factor_function(n)(J, mr, mc)
+        ref_r = _lu_factor(
+            [[(mr if i == j else 0.0) - J[i][j] for j in range(n)] for i in range(n)]
+        )
+        ref_c = _lu_factor([[(mc if i == j else 0j) - J[i][j] for j in range(n)] for i in range(n)])
+        for got, ref, mu in ((got_r, ref_r, mr), (got_c, ref_c, mc)):
+            assert got[1] == ref[1] and got[0] == ref[0]
+            swaps += got[1] != list(range(n))
+            lu, piv = lu_factor(mu * np.eye(n) - np.array(J))
+            np.testing.assert_allclose(np.array(got[0]), lu, rtol=1e-12, atol=1e-12 * abs(lu).max())
+    assert swaps > 0
+    singular = [[1.0 if (i, j) == (0, 0) else 0.0 for j in range(n)] for i in range(n)]
+    with pytest.warns(Warning, match="Diagonal number 1 is exactly zero"):
+        got_r, _ = _factor_function(n)(singular, 1.0, 1.0 + 0j)  # first column zero
+    with pytest.warns(Warning, match="Diagonal number 1 is exactly zero"):
+        assert got_r == _lu_factor(
+            [[float(i == j) - singular[i][j] for j in range(n)] for i in range(n)]
+        )
+    with pytest.raises(ValueError, match="infs or NaNs"):
+        _factor_function(n)([[math.nan] * n for _ in range(n)], 1.0, 1.0 + 0j)

@@ -108,6 +108,77 @@ def _lu_solve(lu: tuple[list[list], list[int]], b: list) -> list:
     return x
 
 
+def _factor_source(n: int) -> str:
+    """Source of :meth:`SmallRadau._factor` for ``n`` states written out: the two matrices
+    ``MU / h - J`` built entry by entry and :func:`_lu_factor` on each, its pivot search,
+    row swaps and elimination unrolled for the size (the same operations in the same order,
+    so the same factors and pivots; the rows are local names, swapped by rebinding)."""
+    J = range(n)
+    L = ["def factor(Jl, mr, mc):"]
+    a = L.append
+    for i in J:
+        a(f"    {', '.join(f'J_{i}_{j}' for j in J)}, = Jl[{i}]")
+    for tag, diag, zero, check in (("r", "mr", "0.0", "isfinite"), ("c", "mc", "0j", "cisfinite")):
+        for i in J:
+            ents = ", ".join(f"{diag if i == j else zero} - J_{i}_{j}" for j in J)
+            a(f"    r{i} = [{ents}]")
+        fin = " and ".join(f"{check}(r{i}[{j}])" for i in J for j in J)
+        a(f"    if not ({fin}):")
+        a("        raise ValueError('array must not contain infs or NaNs')")
+        a(f"    {', '.join(f'p{i}' for i in J)}, = {', '.join(str(i) for i in J)},")
+        for k in range(n - 1):  # the last column has one candidate: no search
+            a(f"    p, best = {k}, -1.0")
+            for i in range(k, n):
+                a(f"    v = r{i}[{k}]")
+                a("    m = abs(v.real) + abs(v.imag)")
+                a("    if m > best:")
+                a(f"        p, best = {i}, m")
+            for i in range(k + 1, n):
+                a(f"    {'if' if i == k + 1 else 'elif'} p == {i}:")
+                a(f"        r{k}, r{i} = r{i}, r{k}")
+                a(f"        p{k}, p{i} = p{i}, p{k}")
+            a(f"    d = r{k}[{k}]")
+            a("    if d == 0:")
+            a(f"        singular({k})")
+            a("    else:")
+            for i in range(k + 1, n):
+                a(f"        m = r{i}[{k}] / d")
+                a(f"        r{i}[{k}] = m")
+                a("        if m != 0:")
+                for j in range(k + 1, n):
+                    a(f"            r{i}[{j}] -= m * r{k}[{j}]")
+        a(f"    if r{n - 1}[{n - 1}] == 0:")
+        a(f"        singular({n - 1})")
+        rows = ", ".join(f"r{i}" for i in J)
+        piv = ", ".join(f"p{i}" for i in J)
+        a(f"    lu_{tag} = [{rows}], [{piv}]")
+    a("    return lu_r, lu_c")
+    return "\n".join(L) + "\n"
+
+
+def _singular(k: int) -> None:
+    # _lu_factor's warning for an exactly zero pivot (its frame depth: _factor's caller)
+    warn(
+        f"Diagonal number {k + 1} is exactly zero. Singular matrix.",
+        LinAlgWarning,
+        stacklevel=4,
+    )
+
+
+_FACTOR: dict = {}
+
+
+def _factor_function(n: int):
+    """The compiled :func:`_factor_source` for ``n`` states (cached)."""
+    hit = _FACTOR.get(n)
+    if hit is None:
+        env = {"isfinite": cmath.isfinite, "cisfinite": cmath.isfinite, "singular": _singular}
+        code = compile(_factor_source(n), f"<SmallRadau factor, {n} states>", "exec")
+        exec(code, env)  # noqa: S102
+        hit = _FACTOR[n] = env["factor"]
+    return hit
+
+
 def _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old) -> float:
     # scipy.integrate._ivp.radau.predict_factor, with 0 ** -0.25 = inf as numpy gives it
     if error_norm_old is None or h_abs_old is None or error_norm == 0:
@@ -325,6 +396,9 @@ class SmallRadau(Radau):
     def _factor(self, h: float):
         n, J = self.n, self._Jl
         mr, mc = _MU_REAL / h, _MU_COMPLEX / h
+        if n > 1 and self._generated_path and n <= _GENERATED_MAX:
+            self.nlu += 2
+            return _factor_function(n)(J, mr, mc)
         a_r = [[(mr if i == j else 0.0) - J[i][j] for j in range(n)] for i in range(n)]
         a_c = [[(mc if i == j else 0j) - J[i][j] for j in range(n)] for i in range(n)]
         self.nlu += 2
