@@ -259,3 +259,41 @@ def test_small_radau_generated_factor_is_lu_factor(n):
         )
     with pytest.raises(ValueError, match="infs or NaNs"):
         _factor_function(n)([[math.nan] * n for _ in range(n)], 1.0, 1.0 + 0j)
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_small_radau_generated_step_parts_are_the_list_code(n):
+    # the Newton start and the error estimate written out for the size: the list code's
+    # values bit for bit (the full runs are compared in the test of the generated code above)
+    from nlservo.hardware._radau import _C, _E, _factor_function, _lu_solve, _step_parts
+
+    extrapolate, estimate = _step_parts(n)
+    rng = np.random.default_rng(10 + n)
+    Q = rng.standard_normal((n, 3)).tolist()
+    yo, y, f = (rng.standard_normal(n).tolist() for _ in range(3))
+    Z = rng.standard_normal((3, n)).tolist()
+    t, h, t0, h0 = 1.25, 0.01, 1.2, 0.05
+    ref = []
+    for c in _C:
+        x = (t + h * c - t0) / h0
+        x2 = x * x
+        ref.append([Q[j][0] * x + Q[j][1] * x2 + Q[j][2] * (x2 * x) + yo[j] - y[j]
+                    for j in range(n)])  # fmt: skip
+    assert extrapolate(Q, yo, y, t, h, t0, h0) == ref
+    J = (rng.standard_normal((n, n)) * 50.0).tolist()
+    lu_r, _ = _factor_function(n)(J, 3.6 / h, (2.6 + 3.0j) / h)
+    atol, rtol = [1e-9] * n, 1e-7
+    y_new, ZE, err, scale, norm = estimate(lu_r, y, f, Z, h, atol, rtol)
+    assert y_new == [y[j] + Z[2][j] for j in range(n)]
+    assert ZE == [(Z[0][j] * _E[0] + Z[1][j] * _E[1] + Z[2][j] * _E[2]) / h for j in range(n)]
+    assert err == _lu_solve(lu_r, [f[j] + ZE[j] for j in range(n)])
+    assert scale == [atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol for j in range(n)]
+    ss = 0.0
+    for a, s in zip(err, scale, strict=True):
+        ss += (a / s) * (a / s)
+    assert norm == math.sqrt(ss) / math.sqrt(n)
+    # and the LU solve against numpy's
+    A = np.array([[(3.6 / h if i == j else 0.0) - J[i][j] for j in range(n)] for i in range(n)])
+    np.testing.assert_allclose(A @ np.array(err), np.array(f) + np.array(ZE), rtol=1e-9)
+    with pytest.raises(ValueError, match="infs or NaNs"):
+        estimate(lu_r, y, [math.inf] * n, Z, h, atol, rtol)

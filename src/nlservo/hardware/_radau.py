@@ -156,6 +156,84 @@ def _factor_source(n: int) -> str:
     return "\n".join(L) + "\n"
 
 
+def _step_parts_source(n: int) -> str:
+    """Source of two pieces of :meth:`SmallRadau._step_impl` for ``n`` states written out
+    (the same operations in the same order as the list code): ``extrapolate``, the last
+    step's collocation polynomial at the new stages (the Newton start ``Z0``), and
+    ``estimate``, the new state, the embedded error (its LU solve's substitutions included),
+    its scale and norm."""
+    J = range(n)
+
+    def vec(fmt: str) -> str:
+        return ", ".join(fmt.format(j=j) for j in J)
+
+    def names(prefix: str) -> str:
+        return ", ".join(f"{prefix}_{j}" for j in J) + ","
+
+    L = ["def extrapolate(Q, yo, y, t, h, t0, h0):"]
+    a = L.append
+    for j in J:
+        a(f"    q{j}_0, q{j}_1, q{j}_2 = Q[{j}]")
+    a(f"    {names('yo')} = yo")
+    a(f"    {names('y')} = y")
+    rows = []
+    for i in range(3):
+        a(f"    x = (t + h * C{i} - t0) / h0")
+        a("    x2 = x * x")
+        a("    x3 = x2 * x")
+        a(f"    z{i} = [" + vec("q{j}_0 * x + q{j}_1 * x2 + q{j}_2 * x3 + yo_{j} - y_{j}") + "]")
+        rows.append(f"z{i}")
+    a(f"    return [{', '.join(rows)}]")
+    a("")
+    a("def estimate(lu_r, y, f, Z, h, atol, rtol):")
+    a("    ar, pr = lu_r")
+    for i in J:
+        a(f"    {', '.join(f'a_{i}_{j}' for j in J)}, = ar[{i}]")
+    a(f"    {names('p')} = pr")
+    a(f"    {names('y')} = y")
+    a(f"    {names('f')} = f")
+    for i in range(3):
+        a(f"    {names(f'z{i}')} = Z[{i}]")
+    a("    y_new = [" + vec("y_{j} + z2_{j}") + "]")
+    a(f"    {names('yn')} = y_new")
+    a("    ZE = [" + vec("(z0_{j} * E0 + z1_{j} * E1 + z2_{j} * E2) / h") + "]")
+    a(f"    {names('ze')} = ZE")
+    a(f"    {names('b')} = " + vec("f_{j} + ze_{j}"))
+    a(f"    if not ({' and '.join(f'isfinite(b_{j})' for j in J)}):")
+    a("        raise ValueError('array must not contain infs or NaNs')")
+    a("    b = [" + vec("b_{j}") + "]")
+    a(f"    {names('x')} = " + vec("b[p_{j}]"))
+    for i in range(1, n):
+        a(f"    x_{i} = x_{i}" + "".join(f" - a_{i}_{j} * x_{j}" for j in range(i)))
+    for i in range(n - 1, -1, -1):
+        sub = "".join(f" - a_{i}_{j} * x_{j}" for j in range(i + 1, n))
+        a(f"    x_{i} = (x_{i}{sub}) / a_{i}_{i}")
+    a(f"    {names('at')} = atol")
+    a("    scale = [" + vec("at_{j} + max(abs(y_{j}), abs(yn_{j})) * rtol") + "]")
+    a(f"    {names('s')} = scale")
+    a("    ss = 0.0")
+    for j in J:
+        a(f"    q = x_{j} / s_{j}")
+        a("    ss += q * q")
+    a(f"    return y_new, ZE, [{vec('x_{j}')}], scale, sqrt(ss) / sqrt({n})")
+    return "\n".join(L) + "\n"
+
+
+_STEP_PARTS: dict = {}
+
+
+def _step_parts(n: int):
+    """The compiled :func:`_step_parts_source` for ``n`` states (cached)."""
+    hit = _STEP_PARTS.get(n)
+    if hit is None:
+        env = {"C0": _C[0], "C1": _C[1], "C2": _C[2], "E0": _E[0], "E1": _E[1], "E2": _E[2]}
+        env.update(isfinite=cmath.isfinite, sqrt=math.sqrt)
+        code = compile(_step_parts_source(n), f"<SmallRadau step, {n} states>", "exec")
+        exec(code, env)  # noqa: S102
+        hit = _STEP_PARTS[n] = (env["extrapolate"], env["estimate"])
+    return hit
+
+
 def _singular(k: int) -> None:
     # _lu_factor's warning for an exactly zero pivot (its frame depth: _factor's caller)
     warn(
@@ -620,6 +698,8 @@ class SmallRadau(Radau):
         lu_r, lu_c = self._lu_r, self._lu_c
         current_jac = self.current_jac
         jac = self.jac
+        generated = n > 1 and self._generated_path and n <= _GENERATED_MAX
+        parts = _step_parts(n) if generated else None
 
         rejected = False
         step_accepted = False
@@ -635,6 +715,8 @@ class SmallRadau(Radau):
 
             if self._Q is None:
                 Z0 = [[0.0] * n for _ in range(3)]
+            elif parts is not None:
+                Z0 = parts[0](self._Q, self._yold_l, y, t, h, self.t_old, self.t - self.t_old)
             else:  # the last step's collocation polynomial, extrapolated
                 Q, yo, t0, h0 = self._Q, self._yold_l, self.t_old, self.t - self.t_old
                 Z0 = []
@@ -667,11 +749,14 @@ class SmallRadau(Radau):
                 continue
 
             Z0r, Z1r, Z2r = Z
-            y_new = [y[j] + Z2r[j] for j in range(n)]
-            ZE = [(Z0r[j] * _E[0] + Z1r[j] * _E[1] + Z2r[j] * _E[2]) / h for j in range(n)]
-            error = _lu_solve(lu_r, [f[j] + ZE[j] for j in range(n)])
-            scale = [atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol for j in range(n)]
-            error_norm = self._rms(error, scale)
+            if parts is not None:
+                y_new, ZE, error, scale, error_norm = parts[1](lu_r, y, f, Z, h, atol, rtol)
+            else:
+                y_new = [y[j] + Z2r[j] for j in range(n)]
+                ZE = [(Z0r[j] * _E[0] + Z1r[j] * _E[1] + Z2r[j] * _E[2]) / h for j in range(n)]
+                error = _lu_solve(lu_r, [f[j] + ZE[j] for j in range(n)])
+                scale = [atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol for j in range(n)]
+                error_norm = self._rms(error, scale)
             safety = 0.9 * (2 * _NEWTON_MAXITER + 1) / (2 * _NEWTON_MAXITER + n_iter)
 
             if rejected and error_norm > 1:
