@@ -265,9 +265,9 @@ def test_small_radau_generated_factor_is_lu_factor(n):
 def test_small_radau_generated_step_parts_are_the_list_code(n):
     # the Newton start and the error estimate written out for the size: the list code's
     # values bit for bit (the full runs are compared in the test of the generated code above)
-    from nlservo.hardware._radau import _C, _E, _factor_function, _lu_solve, _step_parts
+    from nlservo.hardware._radau import _C, _E, _P, _factor_function, _lu_solve, _step_parts
 
-    extrapolate, estimate = _step_parts(n)
+    extrapolate, estimate, polynomial = _step_parts(n)
     rng = np.random.default_rng(10 + n)
     Q = rng.standard_normal((n, 3)).tolist()
     yo, y, f = (rng.standard_normal(n).tolist() for _ in range(3))
@@ -280,6 +280,11 @@ def test_small_radau_generated_step_parts_are_the_list_code(n):
         ref.append([Q[j][0] * x + Q[j][1] * x2 + Q[j][2] * (x2 * x) + yo[j] - y[j]
                     for j in range(n)])  # fmt: skip
     assert extrapolate(Q, yo, y, t, h, t0, h0) == ref
+    P = _P
+    assert polynomial(Z) == [
+        [Z[0][j] * P[0][k] + Z[1][j] * P[1][k] + Z[2][j] * P[2][k] for k in range(3)]
+        for j in range(n)
+    ]
     J = (rng.standard_normal((n, n)) * 50.0).tolist()
     lu_r, _ = _factor_function(n)(J, 3.6 / h, (2.6 + 3.0j) / h)
     atol, rtol = [1e-9] * n, 1e-7

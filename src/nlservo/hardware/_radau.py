@@ -157,11 +157,11 @@ def _factor_source(n: int) -> str:
 
 
 def _step_parts_source(n: int) -> str:
-    """Source of two pieces of :meth:`SmallRadau._step_impl` for ``n`` states written out
+    """Source of three pieces of :meth:`SmallRadau._step_impl` for ``n`` states written out
     (the same operations in the same order as the list code): ``extrapolate``, the last
-    step's collocation polynomial at the new stages (the Newton start ``Z0``), and
+    step's collocation polynomial at the new stages (the Newton start ``Z0``);
     ``estimate``, the new state, the embedded error (its LU solve's substitutions included),
-    its scale and norm."""
+    its scale and norm; ``polynomial``, the accepted step's dense-output coefficients."""
     J = range(n)
 
     def vec(fmt: str) -> str:
@@ -216,6 +216,15 @@ def _step_parts_source(n: int) -> str:
         a(f"    q = x_{j} / s_{j}")
         a("    ss += q * q")
     a(f"    return y_new, ZE, [{vec('x_{j}')}], scale, sqrt(ss) / sqrt({n})")
+    a("")
+    a("def polynomial(Z):")
+    for i in range(3):
+        a(f"    {names(f'z{i}')} = Z[{i}]")
+    rows = ", ".join(
+        "[" + ", ".join(f"z0_{j} * P0{k} + z1_{j} * P1{k} + z2_{j} * P2{k}" for k in range(3)) + "]"
+        for j in J
+    )
+    a(f"    return [{rows}]")
     return "\n".join(L) + "\n"
 
 
@@ -228,9 +237,10 @@ def _step_parts(n: int):
     if hit is None:
         env = {"C0": _C[0], "C1": _C[1], "C2": _C[2], "E0": _E[0], "E1": _E[1], "E2": _E[2]}
         env.update(isfinite=cmath.isfinite, sqrt=math.sqrt)
+        env.update({f"P{i}{k}": _P[i][k] for i in range(3) for k in range(3)})
         code = compile(_step_parts_source(n), f"<SmallRadau step, {n} states>", "exec")
         exec(code, env)  # noqa: S102
-        hit = _STEP_PARTS[n] = (env["extrapolate"], env["estimate"])
+        hit = _STEP_PARTS[n] = (env["extrapolate"], env["estimate"], env["polynomial"])
     return hit
 
 
@@ -800,8 +810,11 @@ class SmallRadau(Radau):
         self._yl = y_new
         self._fl = f_new
         self.y = np.array(y_new)
-        self._Q = [[Z0r[j] * _P[0][k] + Z1r[j] * _P[1][k] + Z2r[j] * _P[2][k] for k in range(3)]
-                   for j in range(n)]  # fmt: skip
+        if parts is not None:
+            self._Q = parts[2](Z)
+        else:
+            self._Q = [[Z0r[j] * _P[0][k] + Z1r[j] * _P[1][k] + Z2r[j] * _P[2][k]
+                        for k in range(3)] for j in range(n)]  # fmt: skip
         self._lu_r, self._lu_c = lu_r, lu_c
         self.current_jac = current_jac
         self.t_old = t
