@@ -798,6 +798,18 @@ def _run_loops(
     rec_r = np.empty((R, n_keep))
     r_chunk = np.zeros((block, R, 1, k))
     bi = cj = 0
+
+    def advance(x, code, step, r, new):
+        """One step of the stacked loop (the fine one, or the coarse one of the halving
+        check): the error for input ``r``, the element's branches (``code``, extended by the
+        runs ``new`` that start now) and output, and the plant state after the step."""
+        e = r - (x[pick] if pick is not None else _output(C, x))
+        if new is not None:
+            code = np.concatenate([code, [initial_codes(e[z]) for z in new]])
+        code = flat.take(code * ncol + np.searchsorted(t_pos, e))
+        u = gains.take(code) * e + offs.take(code)
+        return _transition(*step, x, u), code, e, u
+
     for g0_chunk in range(0, n_glob, block):
         nc = min(block, n_glob - g0_chunk)
         for z, src in enumerate(sources):  # the input of the chunk's steps, run by run
@@ -820,20 +832,10 @@ def _run_loops(
                 step_a = _entries(Phi[:a], Gam[:a], x[0].shape)
                 step2_a = _entries(Phi2[:a], Gam2[:a], x[0].shape)
             r = r_chunk[gi, :a]
-            e = r - (x[pick] if pick is not None else _output(C, x))
-            if new is not None:
-                code = np.concatenate([code, [initial_codes(e[z]) for z in new]])
-            code = flat.take(code * ncol + np.searchsorted(t_pos, e))
-            u = gains.take(code) * e + offs.take(code)
-            x = _transition(*step_a, x, u)
+            x, code, e, u = advance(x, code, step_a, r, new)
             coarse_step = halving and g % 2 == 0
             if coarse_step:
-                e2 = r - (x2[pick] if pick is not None else _output(C, x2))
-                if new is not None:
-                    code2 = np.concatenate([code2, [initial_codes(e2[z]) for z in new]])
-                code2 = flat.take(code2 * ncol + np.searchsorted(t_pos, e2))
-                u2 = gains.take(code2) * e2 + offs.take(code2)
-                x2 = _transition(*step2_a, x2, u2)
+                x2, code2, e2, u2 = advance(x2, code2, step2_a, r, new)
             if g >= g0:
                 i = g - g0
                 buf_e[:, :, bi], buf_u[:, :, bi], buf_c[:, :, bi], buf_r[:, bi] = (
