@@ -53,7 +53,9 @@ class _ListRadau(SmallRadau):
     _scalar_path = False  # one state through the general (list) code
 
 
-def test_small_radau_scalar_path_equals_the_general_code():
+def _comparator_problem():
+    """The stiff regenerative comparator (K2-W, positive feedback 10/5) driven by a 200 Hz
+    sinusoid: its right-hand side (as a list) and the zero-crossing event of its output."""
     from nlservo.hardware import OpAmp, RegenerativeComparator
 
     comp = RegenerativeComparator.positive_feedback(10.0, 5.0, OpAmp.from_table1("K2-W"))
@@ -65,6 +67,11 @@ def test_small_radau_scalar_path_equals_the_general_code():
     def cross(t, z):
         return z[0]
 
+    return f, cross
+
+
+def test_small_radau_scalar_path_equals_the_general_code():
+    f, cross = _comparator_problem()
     kw = dict(rtol=1e-9, atol=1e-8, events=cross, max_step=1e-4, list_fun=f)
     with np.errstate(divide="ignore"):
         a = solve_ivp(f, (0.0, 0.01), [-10.0], method=SmallRadau, **kw)
@@ -79,17 +86,7 @@ def test_small_radau_scalar_path_equals_the_general_code():
 
 
 def test_small_radau_comparator_events_agree_with_scipy():
-    from nlservo.hardware import OpAmp, RegenerativeComparator
-
-    comp = RegenerativeComparator.positive_feedback(10.0, 5.0, OpAmp.from_table1("K2-W"))
-    w = 2 * math.pi * 200.0
-
-    def f(t, z):
-        return [comp.rhs(z[0], 20.0 * math.sin(w * t))]
-
-    def cross(t, z):
-        return z[0]
-
+    f, cross = _comparator_problem()
     kw = dict(rtol=1e-9, atol=1e-8, events=cross, max_step=1e-4)
     with np.errstate(divide="ignore"):
         ref = solve_ivp(f, (0.0, 0.01), [-10.0], method="Radau", **kw)
